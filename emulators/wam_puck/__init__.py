@@ -1,0 +1,1 @@
+"""emulators/wam_puck."""

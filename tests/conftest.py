@@ -1,0 +1,29 @@
+"""Shared test policy (STYLE 8): every test runs under a timeout (pytest-timeout, see
+pyproject) and async tests must not leak tasks."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator
+
+import pytest
+
+
+@pytest.fixture(autouse=True)
+async def _no_leaked_tasks() -> AsyncIterator[None]:
+    """Fail an async test that leaves tasks running on its loop."""
+    try:
+        loop = asyncio.get_running_loop()
+    except RuntimeError:  # pragma: no cover - sync test
+        yield
+        return
+    before = set(asyncio.all_tasks(loop))
+    yield
+    await asyncio.sleep(0)
+    leaked = [
+        t for t in asyncio.all_tasks(loop) - before
+        if not t.done() and t is not asyncio.current_task()
+    ]
+    for t in leaked:
+        t.cancel()
+    assert not leaked, f"test leaked tasks: {leaked!r}"

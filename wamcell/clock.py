@@ -1,0 +1,178 @@
+"""Time, behind one interface (ARCHITECTURE "Time").
+
+Two clocks share the :class:`Clock` protocol -- ``now()`` in seconds and
+``await sleep_until(t)``:
+
+* :class:`RealClock` -- monotonic wall time for daemons and live emulators. It sleeps with
+  asyncio to just before the deadline, then spins the last ``spin_s`` seconds, because plain
+  ``asyncio.sleep`` wakes up to ~1 ms late (epoll granularity, see ARCHITECTURE "Timing").
+  It re-checks the deadline after waking (uvloop timers can fire early).
+* :class:`SimClock` -- simulated time for the deterministic runner. It runs on a
+  :class:`SimEventLoop`, whose time only moves when every task is waiting: the loop's
+  selector, instead of blocking for ``timeout`` seconds, advances virtual time by exactly that
+  amount. Runs are therefore bit-for-bit repeatable and faster than real time.
+
+Use :func:`run_sim` to run a coroutine on simulated time::
+
+    result = run_sim(main(SimClock()))
+
+Inside a :class:`SimEventLoop`, ``asyncio.sleep``, ``asyncio.wait_for`` timeouts and
+``loop.call_later`` all use virtual time too, so ordinary asyncio code works unchanged.
+Real I/O (sockets, threads calling ``call_soon_threadsafe``) still works, but makes a run
+non-deterministic; the deterministic runner uses only in-memory links.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import selectors
+import time
+from collections.abc import Coroutine, Mapping
+from typing import Any, Protocol, TypeVar, runtime_checkable
+
+T = TypeVar("T")
+
+#: Default final busy-wait before a real-time deadline, s (ARCHITECTURE "Timing").
+DEFAULT_SPIN_S = 0.0003
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """A source of time: seconds as float, monotonic, origin arbitrary."""
+
+    def now(self) -> float:
+        """Current time, s."""
+        ...
+
+    async def sleep_until(self, t: float) -> None:
+        """Return at (or as soon as possible after) time ``t``; return at once if it passed."""
+        ...
+
+
+class RealClock:
+    """Monotonic wall-clock time (``time.monotonic``).
+
+    ``spin_s`` is the final busy-wait before a deadline: the coarse part of the wait goes to
+    the event loop, the last ``spin_s`` seconds spin (``time.sleep(0)`` yields the GIL).
+    Set ``spin_s=0`` to never spin (lower CPU, ~1 ms lateness with the default loop).
+    """
+
+    def __init__(self, spin_s: float = DEFAULT_SPIN_S) -> None:
+        if spin_s < 0:
+            raise ValueError(f"spin_s must be >= 0, got {spin_s}")
+        self.spin_s = spin_s
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    async def sleep_until(self, t: float) -> None:
+        # Coarse sleep; loop because timers may fire early (seen with uvloop).
+        while True:
+            remaining = t - time.monotonic() - self.spin_s
+            if remaining <= 0:
+                break
+            await asyncio.sleep(remaining)
+        while time.monotonic() < t:
+            time.sleep(0)
+        # Always give other tasks one turn, even if the deadline has already passed, so a
+        # late loop cannot starve the rest of the program.
+        await asyncio.sleep(0)
+
+
+class SimClock:
+    """Simulated time: the running loop's virtual time (needs a :class:`SimEventLoop`)."""
+
+    def now(self) -> float:
+        return asyncio.get_running_loop().time()
+
+    async def sleep_until(self, t: float) -> None:
+        loop = asyncio.get_running_loop()
+        if not isinstance(loop, SimEventLoop):
+            raise RuntimeError("SimClock needs a SimEventLoop (use wamcell.clock.run_sim)")
+        delay = t - loop.time()
+        await asyncio.sleep(delay if delay > 0 else 0)
+
+
+class _VirtualSelector(selectors.BaseSelector):
+    """A selector that never blocks: it advances the loop's virtual time instead.
+
+    Registered file objects (the loop's self-pipe, any real socket) are polled without
+    waiting; if nothing is ready and the loop wants to wait ``timeout`` seconds, virtual time
+    jumps forward by ``timeout``. With no timer pending (``timeout is None``) and nothing
+    ready, it blocks on real I/O -- the only way anything can happen then.
+    """
+
+    def __init__(self, loop: SimEventLoop) -> None:
+        self._real = selectors.DefaultSelector()
+        self._loop = loop
+
+    def register(
+        self, fileobj: Any, events: int, data: Any = None
+    ) -> selectors.SelectorKey:
+        return self._real.register(fileobj, events, data)
+
+    def unregister(self, fileobj: Any) -> selectors.SelectorKey:
+        return self._real.unregister(fileobj)
+
+    def modify(self, fileobj: Any, events: int, data: Any = None) -> selectors.SelectorKey:
+        return self._real.modify(fileobj, events, data)
+
+    def select(
+        self, timeout: float | None = None
+    ) -> list[tuple[selectors.SelectorKey, int]]:
+        ready = self._real.select(0)
+        if ready:
+            return ready
+        if timeout is None:
+            return self._real.select(None)
+        if timeout > 0:
+            self._loop.advance(timeout)
+        return []
+
+    def close(self) -> None:
+        self._real.close()
+
+    def get_map(self) -> Mapping[Any, selectors.SelectorKey]:
+        return self._real.get_map()
+
+
+class SimEventLoop(asyncio.SelectorEventLoop):
+    """An asyncio loop on virtual time that starts at ``start`` seconds."""
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._virtual_time = float(start)
+        super().__init__(selector=_VirtualSelector(self))
+        # Timers due within this much of "now" fire together; keep it tiny so ordering of
+        # events microseconds apart is preserved exactly.
+        self._clock_resolution = 1e-9
+
+    def time(self) -> float:
+        return self._virtual_time
+
+    def advance(self, dt: float) -> None:
+        """Move virtual time forward by ``dt`` seconds (never backward)."""
+        if dt > 0:
+            self._virtual_time += dt
+
+
+def run_sim(coro: Coroutine[Any, Any, T], *, start: float = 0.0) -> T:
+    """Run ``coro`` to completion on a fresh :class:`SimEventLoop`; return its result."""
+    loop = SimEventLoop(start)
+    try:
+        asyncio.set_event_loop(loop)
+        return loop.run_until_complete(coro)
+    finally:
+        try:
+            _cancel_all(loop)
+            loop.run_until_complete(loop.shutdown_asyncgens())
+        finally:
+            asyncio.set_event_loop(None)
+            loop.close()
+
+
+def _cancel_all(loop: asyncio.AbstractEventLoop) -> None:
+    tasks = [t for t in asyncio.all_tasks(loop) if not t.done()]
+    for t in tasks:
+        t.cancel()
+    if tasks:
+        loop.run_until_complete(asyncio.gather(*tasks, return_exceptions=True))

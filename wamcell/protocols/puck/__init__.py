@@ -1,0 +1,1 @@
+"""wamcell/protocols/puck."""
