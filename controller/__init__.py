@@ -1,1 +1,1 @@
-"""Pure control maths: WAM model on pinocchio, cooperative time-varying impedance law (thesis ch. 2)."""
+"""Pure control maths: WAM model (pinocchio) and the cooperative time-varying impedance law."""

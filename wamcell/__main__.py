@@ -1,0 +1,3 @@
+from wamcell.cli import main
+
+raise SystemExit(main())
