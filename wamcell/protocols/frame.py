@@ -29,12 +29,13 @@ class CanFrame:
     def __post_init__(self) -> None:
         if not isinstance(self.can_id, int) or not 0 <= self.can_id <= MAX_STD_ID:
             raise ProtocolError(f"CAN id {self.can_id!r} is not an 11-bit id (0..0x7FF)")
-        if not isinstance(self.data, bytes | bytearray):
-            raise ProtocolError(f"CAN data must be bytes, got {type(self.data).__name__}")
+        data: object = self.data
+        if isinstance(data, bytearray | memoryview):
+            object.__setattr__(self, "data", bytes(data))
+        elif not isinstance(data, bytes):
+            raise ProtocolError(f"CAN data must be bytes, got {type(data).__name__}")
         if len(self.data) > MAX_DLC:
             raise ProtocolError(f"CAN data has {len(self.data)} bytes; classic CAN allows 8")
-        if isinstance(self.data, bytearray):
-            object.__setattr__(self, "data", bytes(self.data))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, CanFrame):
