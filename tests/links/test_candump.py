@@ -1,0 +1,98 @@
+"""candump log format: golden lines both ways, round trips, malformed lines, the file writer."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from wamcell.errors import LinkClosed, ProtocolError
+from wamcell.links.candump import CandumpWriter, format_candump, iter_candump, parse_candump
+from wamcell.links.memory import MemoryBus
+from wamcell.protocols.frame import CanFrame
+
+
+def test_golden_format() -> None:
+    frame = CanFrame(0x123, bytes.fromhex("DEADBEEF"), 1700000000.123456)
+    assert format_candump(frame) == "(1700000000.123456) can0 123#DEADBEEF"
+    assert format_candump(CanFrame(0x404, b"", 0.5), "vcan0") == "(0.500000) vcan0 404#"
+
+
+@pytest.mark.parametrize(("line", "frame", "stamp", "channel"), [
+    ("(1700000000.123456) can0 123#DEADBEEF", CanFrame(0x123, bytes.fromhex("DEADBEEF")), 1700000000.123456,
+     "can0"),
+    ("(0.000001) vcan0 404#\n", CanFrame(0x404), 0.000001, "vcan0"),
+    ("  can0  423   [3]  80 00 00", CanFrame(0x423, b"\x80\x00\x00"), 0.0, "can0"),
+    ("(12.5)  can1  001   [0]", CanFrame(0x001), 12.5, "can1"),
+    ("(1.0) can0 401#AA.00.04.00", CanFrame(0x401, bytes.fromhex("AA000400")), 1.0, "can0"),
+])
+def test_golden_parse(line: str, frame: CanFrame, stamp: float, channel: str) -> None:
+    got, ch = parse_candump(line)
+    assert (got, got.timestamp, ch) == (frame, stamp, channel)
+
+
+@given(st.integers(0, 0x7FF), st.binary(max_size=8), st.integers(0, 2_000_000_000_000_000))
+def test_round_trip(can_id: int, data: bytes, micros: int) -> None:
+    frame = CanFrame(can_id, data, micros / 1e6)
+    got, ch = parse_candump(format_candump(frame, "can3"))
+    assert got == frame and ch == "can3"
+    assert round(got.timestamp * 1e6) == pytest.approx(micros, abs=1)
+
+
+@pytest.mark.parametrize(("line", "why"), [
+    ("", "empty"),
+    ("(1.0 can0 123#00", "is not '(SECONDS.MICROS)'"),
+    ("(abc) can0 123#00", "is not a number"),
+    ("(1.0) can0", "expected"),
+    ("(1.0) can0 123#0", "odd number"),
+    ("(1.0) can0 123#GG", "not hexadecimal"),
+    ("(1.0) can0 12345678#00", "extended ids"),
+    ("(1.0) can0 800#00", "11-bit"),
+    ("(1.0) can0 123##100", "CAN-FD"),
+    ("(1.0) can0 123#R", "remote"),
+    ("(1.0) can0 123#00 extra", "unexpected text"),
+    ("(1.0) can0 123#001122334455667788", "classic CAN allows 8"),
+    ("can0 123 [2] 00", "DLC says 2 bytes but 1 follow"),
+    ("can0 123 [x] 00", "is not a number"),
+    ("can0 123 2 00 11", "expected"),
+    ("can0 123 [1] 0011", "two hex digits"),
+    ("can0 123 [1] remote", "remote"),
+])
+def test_malformed_lines(line: str, why: str) -> None:
+    with pytest.raises(ProtocolError, match=re.escape(why)):
+        parse_candump(line)
+
+
+def test_iter_skips_comments_and_names_line() -> None:
+    lines = ["# a comment", "", "(1.0) can0 404#30", "(2.0) can0 nonsense"]
+    it = iter_candump(lines)
+    assert next(it)[0] == CanFrame(0x404, b"\x30")
+    with pytest.raises(ProtocolError, match=r"^line 4: "):
+        next(it)
+
+
+async def test_writer_logs_a_bus(tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "bus.log"
+    bus = MemoryBus()
+    a, b = bus.attach("host"), bus.attach("puck")
+    async with CandumpWriter(path, "can0") as writer:
+        bus.add_tap(writer.tap)
+        await a.send(CanFrame(0x404, b"\x30"))
+        await b.send(CanFrame(0x423, b"\x80\x00\x00"))
+        await writer.write(CanFrame(0x001, b"", 3.25))
+        assert writer.count == 3
+    with pytest.raises(LinkClosed):
+        await writer.write(CanFrame(1))
+    await bus.aclose()
+    parsed = list(iter_candump(path.read_text().splitlines()))
+    assert [str(fr) for fr, _ in parsed] == ["404#30", "423#800000", "001#"]
+    assert parsed[2][0].timestamp == 3.25
+    # append mode keeps what is there
+    w2 = CandumpWriter(path, append=True)
+    w2.write_nowait(CanFrame(0x002))
+    await w2.flush()
+    await w2.aclose()
+    assert len(path.read_text().splitlines()) == 4

@@ -1,0 +1,247 @@
+"""The loop-native in-memory CAN bus and byte-stream pair, on real and simulated time."""
+
+from __future__ import annotations
+
+import asyncio
+
+import pytest
+
+from wamcell.clock import SimClock, run_sim
+from wamcell.errors import LinkClosed, LinkTimeout
+from wamcell.links.base import ByteStream, CanLink
+from wamcell.links.memory import MemoryBus, frame_bits, memory_stream_pair
+from wamcell.protocols.frame import CanFrame
+
+
+def f(can_id: int, data: bytes = b"") -> CanFrame:
+    return CanFrame(can_id, data)
+
+
+async def test_every_other_node_receives_every_frame_in_order() -> None:
+    bus = MemoryBus()
+    a, b, c = bus.attach("a"), bus.attach("b"), bus.attach("c")
+    assert isinstance(a, CanLink)
+    sent = [f(0x400 + i % 8, bytes([i % 256])) for i in range(300)]
+    for i, frame in enumerate(sent):
+        await (a if i % 2 else b).send(frame)
+    got_c = [await c.recv(timeout=1) for _ in sent]
+    assert got_c == sent
+    assert [await a.recv(timeout=1) for _ in range(150)] == sent[0::2]  # only b's frames
+    assert [await b.recv(timeout=1) for _ in range(150)] == sent[1::2]
+    with pytest.raises(LinkTimeout):
+        await a.recv(timeout=0)  # never its own frames
+    await bus.aclose()
+
+
+async def test_late_attach_sees_only_later_frames() -> None:
+    bus = MemoryBus()
+    a, b = bus.attach(), bus.attach()
+    await a.send(f(1))
+    c = bus.attach()
+    await a.send(f(2))
+    assert await c.recv(timeout=1) == f(2)
+    assert [await b.recv(1), await b.recv(1)] == [f(1), f(2)]
+    await bus.aclose()
+
+
+async def test_recv_waits_for_a_later_send() -> None:
+    bus = MemoryBus()
+    a, b = bus.attach(), bus.attach()
+    waiter = asyncio.create_task(b.recv(timeout=5))
+    await asyncio.sleep(0)
+    assert not waiter.done()
+    await a.send(f(0x123, b"\x01"))
+    assert await waiter == f(0x123, b"\x01")
+    await bus.aclose()
+
+
+async def test_close_semantics() -> None:
+    bus = MemoryBus()
+    a, b = bus.attach("a"), bus.attach("b")
+    pending = asyncio.create_task(b.recv())
+    await asyncio.sleep(0)
+    await b.aclose()
+    with pytest.raises(LinkClosed):
+        await pending
+    with pytest.raises(LinkClosed):
+        await b.recv(timeout=1)
+    with pytest.raises(LinkClosed):
+        await b.send(f(1))
+    await a.send(f(2))  # a closed node is detached, the bus carries on
+    assert bus.nodes == (a,)
+    await a.aclose()
+
+
+async def test_async_for_ends_at_close() -> None:
+    bus = MemoryBus()
+    a, b = bus.attach(), bus.attach()
+    got: list[CanFrame] = []
+
+    async def reader() -> None:
+        async for frame in b:
+            got.append(frame)
+            if len(got) == 3:
+                await b.aclose()
+
+    task = asyncio.create_task(reader())
+    for i in range(5):
+        await a.send(f(i))
+    await asyncio.wait_for(task, 1)
+    assert got == [f(0), f(1), f(2)]
+    await a.aclose()
+
+
+async def test_tap_sees_all_traffic_with_sender() -> None:
+    bus = MemoryBus()
+    a, b = bus.attach("host"), bus.attach("puck")
+    seen: list[tuple[str, str]] = []
+
+    def tap(frame: CanFrame, sender: str) -> None:
+        seen.append((str(frame), sender))
+
+    bus.add_tap(tap)
+    await a.send(f(0x404, b"\x30"))
+    await b.send(f(0x423, b"\x80\x00\x00"))
+    bus.remove_tap(tap)
+    await a.send(f(1))
+    assert seen == [("404#30", "host"), ("423#800000", "puck")]
+    await bus.aclose()
+
+
+async def test_rx_capacity_drops_oldest_and_counts() -> None:
+    bus = MemoryBus(rx_capacity=4)
+    a, b = bus.attach(), bus.attach()
+    for i in range(10):
+        await a.send(f(i))
+    assert b.overruns == 6
+    assert [await b.recv(1) for _ in range(4)] == [f(6), f(7), f(8), f(9)]
+    await bus.aclose()
+
+
+def test_timestamps_are_simulated_time() -> None:
+    async def body() -> list[float]:
+        bus = MemoryBus()
+        a, b = bus.attach(), bus.attach()
+        for _ in range(3):
+            await asyncio.sleep(0.5)
+            await a.send(f(1))
+        stamps = [(await b.recv(1)).timestamp for _ in range(3)]
+        await bus.aclose()
+        return stamps
+
+    assert run_sim(body()) == [0.5, 1.0, 1.5]
+
+
+def test_recv_timeout_on_simulated_time() -> None:
+    async def body() -> float:
+        clock = SimClock()
+        bus = MemoryBus()
+        b = bus.attach()
+        t0 = clock.now()
+        with pytest.raises(LinkTimeout):
+            await b.recv(timeout=0.25)
+        await bus.aclose()
+        return clock.now() - t0
+
+    assert run_sim(body()) == 0.25
+
+
+def test_wire_time_model_and_arbitration() -> None:
+    async def body() -> list[tuple[float, int]]:
+        bus = MemoryBus(bit_rate=1_000_000)
+        host, p1, p2, obs = bus.attach("host"), bus.attach("p1"), bus.attach("p2"), bus.attach("obs")
+        # host starts first; while its frame is on the wire, 0x300 and 0x100 queue up.
+        sends = [asyncio.create_task(host.send(f(0x404, b"\x30")))]
+        await asyncio.sleep(0)
+        sends.append(asyncio.create_task(p2.send(f(0x300, bytes(8)))))
+        sends.append(asyncio.create_task(p1.send(f(0x100, bytes(6)))))
+        await asyncio.gather(*sends)
+        out = [(round((fr := await obs.recv(1)).timestamp * 1e6, 6), fr.can_id) for _ in range(3)]
+        await bus.aclose()
+        return out
+
+    t1 = frame_bits(f(0x404, b"\x30"))
+    t2 = t1 + frame_bits(f(0x100, bytes(6)))
+    t3 = t2 + frame_bits(f(0x300, bytes(8)))
+    assert (t1, frame_bits(f(0, bytes(8)))) == (55, 111)
+    assert run_sim(body()) == [(t1, 0x404), (t2, 0x100), (t3, 0x300)]
+
+
+async def _sim_scenario() -> list[tuple[float, str, str]]:
+    """A host polling three pucks every 2 ms; each puck replies after its own latency."""
+    bus = MemoryBus(bit_rate=1_000_000)
+    host = bus.attach("host")
+    trace: list[tuple[float, str, str]] = []
+    bus.add_tap(lambda fr, who: trace.append((fr.timestamp, who, str(fr))))
+
+    async def puck(node: int, latency: float) -> None:
+        link = bus.attach(f"puck{node}")
+        async for frame in link:
+            if frame.can_id == 0x404:
+                await asyncio.sleep(latency)
+                await link.send(f(0x403 | (node << 5), bytes([node, 0, 0])))
+
+    pucks = [asyncio.create_task(puck(n, 30e-6 * n)) for n in (1, 2, 3)]
+    await asyncio.sleep(0)
+    clock = SimClock()
+    for k in range(20):
+        await clock.sleep_until(0.002 * (k + 1))
+        await host.send(f(0x404, b"\x30"))
+        for _ in range(3):
+            await host.recv(timeout=0.001)
+    await bus.aclose()
+    await asyncio.gather(*pucks)
+    return trace
+
+
+def test_simulated_bus_is_deterministic() -> None:
+    first = run_sim(_sim_scenario())
+    assert len(first) == 20 * 4
+    for _ in range(3):
+        assert run_sim(_sim_scenario()) == first
+
+
+# --------------------------------------------------------------------------- streams
+
+
+async def test_stream_pair_both_ways() -> None:
+    a, b = memory_stream_pair()
+    assert isinstance(a, ByteStream)
+    await a.write(b"TPX\r")
+    await a.write(b";")
+    assert await b.read(timeout=1) == b"TPX\r;"
+    await b.write(b" 0000000012\r\n:")
+    assert await a.read(3, timeout=1) == b" 00"
+    assert await a.read(timeout=1) == b"00000012\r\n:"
+    await a.aclose()
+    await b.aclose()
+
+
+async def test_stream_timeout_and_close() -> None:
+    a, b = memory_stream_pair()
+    with pytest.raises(LinkTimeout):
+        await a.read(timeout=0.01)
+    pending = asyncio.create_task(a.read())
+    await asyncio.sleep(0)
+    await b.write(b"last")
+    await b.aclose()
+    assert await pending == b"last"  # buffered data is still delivered
+    with pytest.raises(LinkClosed):
+        await a.read(timeout=1)
+    with pytest.raises(LinkClosed):
+        await a.write(b"x")  # peer gone
+    with pytest.raises(LinkClosed):
+        await b.write(b"x")  # self closed
+    await a.aclose()
+    with pytest.raises(LinkClosed):
+        await a.read()
+
+
+async def test_stream_close_wakes_reader() -> None:
+    a, b = memory_stream_pair()
+    pending = asyncio.create_task(a.read())
+    await asyncio.sleep(0)
+    await b.aclose()
+    with pytest.raises(LinkClosed):
+        await pending
+    await a.aclose()

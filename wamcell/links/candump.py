@@ -1,0 +1,136 @@
+"""candump log lines: format and parse (pure), and a file writer.
+
+The log format is what ``candump -L`` writes and ``canplayer`` reads::
+
+    (1700000000.123456) can0 123#DEADBEEF
+
+For pasting by hand, :func:`parse_candump` also reads candump's screen format, with or
+without a leading ``(timestamp)``::
+
+    can0  123   [4]  DE AD BE EF
+    (1700000000.123456)  can0  123   [4]  DE AD BE EF
+
+Only classic frames with 11-bit ids (the WAM's; puck reference §1.1): CAN-FD (``##``),
+remote frames and extended ids are rejected with :class:`~wamcell.errors.ProtocolError`.
+"""
+
+from __future__ import annotations
+
+import io
+import pathlib
+from collections.abc import Iterable, Iterator
+from types import TracebackType
+
+from wamcell.errors import LinkClosed, ProtocolError
+from wamcell.protocols.frame import CanFrame
+
+
+def format_candump(frame: CanFrame, channel: str = "can0") -> str:
+    """One ``candump -L`` line (no newline): ``(SECONDS.MICROS) CHANNEL ID#DATA``."""
+    return f"({frame.timestamp:.6f}) {channel} {frame}"
+
+
+def parse_candump(line: str) -> tuple[CanFrame, str]:
+    """Parse one candump line (log or screen format) into (frame with timestamp, channel).
+
+    A line without a timestamp gets ``timestamp=0.0``. Raises ``ProtocolError`` naming the
+    problem for anything else.
+    """
+    text = line.strip()
+    fields = text.split()
+    if not fields:
+        raise ProtocolError("empty candump line")
+    timestamp = 0.0
+    if fields[0].startswith("("):
+        stamp = fields.pop(0)
+        if not stamp.endswith(")"):
+            raise ProtocolError(f"{text!r}: timestamp {stamp!r} is not '(SECONDS.MICROS)'")
+        try:
+            timestamp = float(stamp[1:-1])
+        except ValueError:
+            raise ProtocolError(f"{text!r}: timestamp {stamp!r} is not a number") from None
+    if len(fields) < 2:
+        raise ProtocolError(f"{text!r}: expected '(TIME) CHANNEL ID#DATA' or 'CHANNEL ID [DLC] BYTES'")
+    channel, rest = fields[0], fields[1:]
+    if "##" in rest[0]:
+        raise ProtocolError(f"{text!r}: CAN-FD frames are not used by the WAM")
+    if "#" in rest[0]:
+        if len(rest) != 1:
+            raise ProtocolError(f"{text!r}: unexpected text after the frame: {' '.join(rest[1:])!r}")
+        frame = CanFrame.parse(rest[0])
+    else:
+        frame = _parse_screen(text, rest)
+    return CanFrame(frame.can_id, frame.data, timestamp), channel
+
+
+def _parse_screen(text: str, rest: list[str]) -> CanFrame:
+    if len(rest) < 2 or not (rest[1].startswith("[") and rest[1].endswith("]")):
+        raise ProtocolError(f"{text!r}: expected 'CHANNEL ID [DLC] BYTES' or 'CHANNEL ID#DATA'")
+    try:
+        dlc = int(rest[1][1:-1])
+    except ValueError:
+        raise ProtocolError(f"{text!r}: DLC {rest[1]!r} is not a number") from None
+    payload = rest[2:]
+    if payload and payload[0].lower() == "remote":
+        raise ProtocolError(f"{text!r}: remote frames are not used by the WAM")
+    if len(payload) != dlc:
+        raise ProtocolError(f"{text!r}: DLC says {dlc} bytes but {len(payload)} follow")
+    if any(len(b) != 2 for b in payload):
+        raise ProtocolError(f"{text!r}: data bytes must be two hex digits each")
+    return CanFrame.parse(f"{rest[0]}#{''.join(payload)}")
+
+
+def iter_candump(lines: Iterable[str]) -> Iterator[tuple[CanFrame, str]]:
+    """Parse many lines, skipping blank lines and ``#`` comments; errors name the line number."""
+    for number, line in enumerate(lines, 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        try:
+            yield parse_candump(line)
+        except ProtocolError as exc:
+            raise ProtocolError(f"line {number}: {exc}") from exc
+
+
+class CandumpWriter:
+    """Append frames to a candump log file.
+
+    Lines go to a 64 KiB buffer and reach the OS on ``flush``/``aclose`` or when the buffer
+    fills -- a page-cache write of microseconds, so this stays on the loop thread: handing it
+    to an executor thread would make simulated-time runs non-deterministic. ``tap`` has the
+    :data:`wamcell.links.memory.Tap` signature, so ``bus.add_tap(writer.tap)`` logs a bus.
+    """
+
+    def __init__(self, path: str | pathlib.Path, channel: str = "can0", *, append: bool = False) -> None:
+        self.path = pathlib.Path(path)
+        self.channel = channel
+        self.count = 0
+        self._file: io.TextIOWrapper | None = open(  # noqa: SIM115 - closed in aclose
+            self.path, "a" if append else "w", encoding="ascii", buffering=1 << 16)
+
+    def write_nowait(self, frame: CanFrame) -> None:
+        if self._file is None:
+            raise LinkClosed(f"{self.path}: candump writer is closed")
+        self._file.write(format_candump(frame, self.channel) + "\n")
+        self.count += 1
+
+    def tap(self, frame: CanFrame, sender: str = "") -> None:
+        self.write_nowait(frame)
+
+    async def write(self, frame: CanFrame) -> None:
+        self.write_nowait(frame)
+
+    async def flush(self) -> None:
+        if self._file is not None:
+            self._file.flush()
+
+    async def aclose(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    async def __aenter__(self) -> CandumpWriter:
+        return self
+
+    async def __aexit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                        tb: TracebackType | None) -> None:
+        await self.aclose()

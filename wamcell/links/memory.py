@@ -1,0 +1,243 @@
+"""In-memory links for one-process tests and the deterministic simulated-time runner.
+
+* :class:`MemoryBus` -- a loop-native CAN bus (no threads). ``bus.attach(name)`` returns a
+  :class:`MemoryCanLink` (a :class:`~wamcell.links.base.CanLink`). A node never receives its
+  own frames; every other attached node receives every frame, in send order, stamped with
+  the bus clock (the running loop's time by default, so virtual time on a
+  :class:`~wamcell.clock.SimEventLoop`).
+* Optional timing: with ``bit_rate`` set, the bus is one shared wire. A frame occupies it for
+  :func:`frame_bits` / ``bit_rate`` seconds; ``send`` returns when the frame is on the wire
+  (like a controller's TX-complete), it is delivered at the end of its transmission, and
+  frames waiting for the wire win arbitration by lowest id (ties: send order), as on CAN.
+* Taps: ``bus.add_tap(fn)`` calls ``fn(frame, sender_name)`` for every frame at delivery, so a
+  logger or an emulator's timing/fault model can observe all traffic (a frame a tap sees has
+  its delivery timestamp). A plain observer link is just another ``attach()``.
+* :func:`memory_stream_pair` -- two connected in-memory :class:`~wamcell.links.base.ByteStream`
+  ends (the Galil link of one-process tests).
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator, Callable
+
+from wamcell.errors import LinkClosed, LinkTimeout
+from wamcell.links.inbox import FrameInbox
+from wamcell.protocols.frame import CanFrame
+
+#: ``fn(frame, sender_name)`` called once per frame at delivery.
+Tap = Callable[[CanFrame, str], None]
+
+
+def frame_bits(frame: CanFrame, *, stuffing: bool = False) -> int:
+    """Bits a classic base-format data frame occupies on the wire, including the 3-bit
+    interframe space: 47 fixed + 8 per data byte; with ``stuffing`` the worst-case stuff bits
+    over the 34 + 8n stuffable bits are added (one per 4 after the first 5)."""
+    bits = 47 + 8 * frame.dlc
+    if stuffing:
+        bits += (34 + 8 * frame.dlc - 1) // 4
+    return bits
+
+
+class MemoryBus:
+    """One in-memory CAN bus; see the module docstring for the delivery contract.
+
+    ``clock`` returns the current time in s for timestamps (default: the running loop's
+    ``time()``). ``rx_capacity`` bounds each node's receive queue (oldest dropped, counted
+    in ``link.overruns``). ``bit_rate`` (bit/s) turns on the wire-time model.
+    """
+
+    def __init__(self, name: str = "memory", *, clock: Callable[[], float] | None = None,
+                 rx_capacity: int | None = None, bit_rate: float | None = None,
+                 stuffing: bool = False) -> None:
+        if bit_rate is not None and bit_rate <= 0:
+            raise ValueError(f"bit_rate must be > 0 bit/s, got {bit_rate}")
+        self.name = name
+        self.rx_capacity = rx_capacity
+        self.bit_rate = bit_rate
+        self.stuffing = stuffing
+        self._clock = clock
+        self._nodes: list[MemoryCanLink] = []
+        self._taps: list[Tap] = []
+        self._pending: list[tuple[int, int, CanFrame, MemoryCanLink, asyncio.Future[None]]] = []
+        self._seq = 0
+        self._busy = False
+        self.frames_sent = 0
+
+    # -- membership
+    def attach(self, name: str = "", *, rx_capacity: int | None = None) -> MemoryCanLink:
+        """A new node on this bus; it receives every frame sent from now on by others."""
+        cap = self.rx_capacity if rx_capacity is None else rx_capacity
+        link = MemoryCanLink(self, name or f"node{len(self._nodes)}", cap)
+        self._nodes.append(link)
+        return link
+
+    def _detach(self, link: MemoryCanLink) -> None:
+        if link in self._nodes:
+            self._nodes.remove(link)
+
+    @property
+    def nodes(self) -> tuple[MemoryCanLink, ...]:
+        return tuple(self._nodes)
+
+    def add_tap(self, tap: Tap) -> None:
+        self._taps.append(tap)
+
+    def remove_tap(self, tap: Tap) -> None:
+        self._taps.remove(tap)
+
+    async def aclose(self) -> None:
+        """Close every attached node."""
+        for link in list(self._nodes):
+            await link.aclose()
+
+    def now(self) -> float:
+        return self._clock() if self._clock is not None else asyncio.get_running_loop().time()
+
+    # -- transmission
+    async def _send(self, link: MemoryCanLink, frame: CanFrame) -> None:
+        if self.bit_rate is None:
+            self._deliver(link, frame)
+            return
+        fut = asyncio.get_running_loop().create_future()
+        self._seq += 1
+        self._pending.append((frame.can_id, self._seq, frame, link, fut))
+        if not self._busy:
+            self._start_next()
+        await fut
+
+    def _start_next(self) -> None:
+        live = [p for p in self._pending if not p[4].done()]  # drop sends whose caller gave up
+        self._pending = live
+        if not live:
+            self._busy = False
+            return
+        live.sort(key=lambda p: (p[0], p[1]))  # arbitration: lowest id wins
+        entry = live.pop(0)
+        self._busy = True
+        assert self.bit_rate is not None
+        duration = frame_bits(entry[2], stuffing=self.stuffing) / self.bit_rate
+        asyncio.get_running_loop().call_later(duration, self._finish, entry)
+
+    def _finish(self, entry: tuple[int, int, CanFrame, MemoryCanLink, asyncio.Future[None]]) -> None:
+        _, _, frame, link, fut = entry
+        if not fut.done():
+            fut.set_result(None)
+        if not link.closed:
+            self._deliver(link, frame)
+        self._start_next()
+
+    def _deliver(self, sender: MemoryCanLink, frame: CanFrame) -> None:
+        stamped = CanFrame(frame.can_id, frame.data, self.now())
+        self.frames_sent += 1
+        for node in self._nodes:
+            if node is not sender:
+                node.inbox.push(stamped)
+        for tap in list(self._taps):
+            tap(stamped, sender.name)
+
+
+class MemoryCanLink:
+    """One node of a :class:`MemoryBus` (implements :class:`~wamcell.links.base.CanLink`)."""
+
+    def __init__(self, bus: MemoryBus, name: str, rx_capacity: int | None) -> None:
+        self.bus = bus
+        self.name = name
+        self.inbox = FrameInbox(f"{bus.name}/{name}", rx_capacity)
+
+    @property
+    def closed(self) -> bool:
+        return self.inbox.ended
+
+    @property
+    def overruns(self) -> int:
+        return self.inbox.overruns
+
+    def __repr__(self) -> str:
+        return f"<MemoryCanLink {self.bus.name}/{self.name}{' closed' if self.closed else ''}>"
+
+    async def send(self, frame: CanFrame) -> None:
+        if self.closed:
+            raise LinkClosed(f"{self.inbox.name}: link is closed")
+        await self.bus._send(self, frame)
+
+    async def recv(self, timeout: float | None = None) -> CanFrame:
+        return await self.inbox.recv(timeout)
+
+    def __aiter__(self) -> AsyncIterator[CanFrame]:
+        return self.inbox.iterate()
+
+    async def aclose(self) -> None:
+        self.bus._detach(self)
+        self.inbox.shut(LinkClosed(f"{self.inbox.name}: link is closed"))
+
+
+# --------------------------------------------------------------------------- byte streams
+
+
+class MemoryStream:
+    """One end of an in-memory byte stream (implements :class:`~wamcell.links.base.ByteStream`).
+
+    ``write`` appends to the peer's buffer (unbounded) and never blocks; ``read`` returns up
+    to ``n`` buffered bytes. Closing either end: the peer reads what is buffered, then
+    ``LinkClosed``; writing to a closed stream or peer raises ``LinkClosed``.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.peer: MemoryStream | None = None
+        self._buf = bytearray()
+        self._eof = False  # peer closed: no more data will arrive
+        self._closed = False
+        self._waiters: list[asyncio.Future[None]] = []
+
+    def _feed(self, data: bytes) -> None:
+        self._buf += data
+        self._wake()
+
+    def _wake(self) -> None:
+        waiters, self._waiters = self._waiters, []
+        for fut in waiters:
+            if not fut.done():
+                fut.set_result(None)
+
+    async def read(self, n: int = 4096, timeout: float | None = None) -> bytes:
+        if n <= 0:
+            raise ValueError(f"read size must be >= 1, got {n}")
+        try:
+            async with asyncio.timeout(timeout):
+                while not self._buf:
+                    if self._closed or self._eof:
+                        raise LinkClosed(f"{self.name}: stream closed")
+                    fut = asyncio.get_running_loop().create_future()
+                    self._waiters.append(fut)
+                    await fut
+        except TimeoutError:
+            raise LinkTimeout(f"{self.name}: no data within {timeout} s") from None
+        data = bytes(self._buf[:n])
+        del self._buf[:n]
+        return data
+
+    async def write(self, data: bytes) -> None:
+        peer = self.peer
+        if self._closed or peer is None or peer._closed:
+            raise LinkClosed(f"{self.name}: stream closed")
+        if data:
+            peer._feed(bytes(data))
+
+    async def aclose(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._buf.clear()
+        self._wake()
+        if self.peer is not None:
+            self.peer._eof = True
+            self.peer._wake()
+
+
+def memory_stream_pair(name: str = "memory") -> tuple[MemoryStream, MemoryStream]:
+    """Two connected in-memory byte streams: what one writes, the other reads."""
+    a, b = MemoryStream(f"{name}/a"), MemoryStream(f"{name}/b")
+    a.peer, b.peer = b, a
+    return a, b
