@@ -29,13 +29,18 @@ class FrameInbox:
         self.name = name
         self.capacity = capacity
         self.overruns = 0
-        self._rx: deque[CanFrame] = deque()
+        self._rx: deque[CanFrame | LinkError] = deque()
         self._waiters: list[asyncio.Future[None]] = []
         self._end: LinkError | None = None
 
     @property
     def ended(self) -> bool:
         return self._end is not None
+
+    @property
+    def end_reason(self) -> LinkError | None:
+        """Why the stream ended (``None`` while open), whether or not frames remain queued."""
+        return self._end
 
     def push(self, frame: CanFrame) -> None:
         """Queue one frame (loop thread only). Ignored once the stream has ended."""
@@ -59,6 +64,21 @@ class FrameInbox:
         self._end = exc
         self._wake()
 
+    def clear(self) -> int:
+        """Discard queued frames (not the end reason); return how many were dropped."""
+        n = len(self._rx)
+        self._rx.clear()
+        return n
+
+    def push_error(self, exc: LinkError) -> None:
+        """Queue a non-fatal error in stream order: the ``recv`` that reaches it raises it once.
+
+        Used for CAN error frames that do not end the link (see ``wamcell.links.can``).
+        """
+        if self._end is None:
+            self._rx.append(exc)
+            self._wake()
+
     def _wake(self) -> None:
         waiters, self._waiters = self._waiters, []
         for fut in waiters:
@@ -68,7 +88,10 @@ class FrameInbox:
     def recv_nowait(self) -> CanFrame | None:
         """The next queued frame, or ``None``; raises the end reason once drained."""
         if self._rx:
-            return self._rx.popleft()
+            item = self._rx.popleft()
+            if isinstance(item, LinkError):
+                raise item
+            return item
         if self._end is not None:
             raise self._end
         return None

@@ -1,0 +1,285 @@
+"""The device side of the socketcand protocol: one CAN bus served to TCP clients.
+
+Where the kernel has no CAN (these machines), an emulator serves its bus with this server
+and the daemon connects with python-can's own ``socketcand`` client
+(``socketcand://127.0.0.1:PORT/can0``), exactly as it would to a real socketcand.
+
+The bus is a :class:`~wamcell.links.memory.MemoryBus`: every TCP client and every device
+attached in-process (``server.attach()``) is a node, so everyone sees every frame sent by
+everyone else, in one order, as on a real bus. The protocol text is the pure codec
+:mod:`wamcell.protocols.socketcand`.
+
+* Binds 127.0.0.1 by default; port 0 picks a free port (read ``server.port``).
+* Never sends a discovery beacon (no UDP at all; ARCHITECTURE "Transports").
+* A client's garbage gets ``< error ... >`` replies to that client only; after
+  ``max_errors`` consecutive bad elements it is disconnected. Others are unaffected.
+* A slow client never blocks the bus: frames for it wait in its own queue of
+  ``client_capacity`` frames (oldest dropped beyond that, counted in ``overruns``, like a
+  controller's RX FIFO); a leaving client is detached at once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import socket
+import time
+
+from wamcell.errors import LinkClosed, LinkError, ProtocolError
+from wamcell.links.memory import MemoryBus, MemoryCanLink
+from wamcell.protocols import socketcand as sc
+
+log = logging.getLogger(__name__)
+
+#: Verbs of real socketcand that this server deliberately does not implement.
+UNSUPPORTED = frozenset({"bcmmode", "controlmode", "isotpmode", "add", "update", "delete",
+                         "filter", "subscribe", "unsubscribe", "statistics", "muxfilter"})
+#: Frames written to a client per syscall batch.
+BATCH = 256
+
+
+class SocketcandServer:
+    """A socketcand server for one bus named ``channel``.
+
+    ``handshake_grace_s``: python-can's client reads the ``< ok >`` after ``< rawmode >``
+    with one ``recv`` and compares the whole string, so a frame written right behind it can
+    break the handshake. Frames for a new client are therefore held (queued, not lost)
+    until the client first sends something or this grace time has passed.
+
+    ``client_sndbuf`` sets SO_SNDBUF of client sockets (``None``: the kernel's, which
+    autotunes to megabytes on loopback) -- how much a stalled client can have in flight.
+    """
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 0, channel: str = "can0", *,
+                 bus: MemoryBus | None = None, client_capacity: int = 65536,
+                 handshake_grace_s: float = 0.05, max_errors: int = 8,
+                 client_sndbuf: int | None = None) -> None:
+        self.host = host
+        self.channel = channel
+        self.bus = bus if bus is not None else MemoryBus(f"socketcand:{channel}", clock=time.time)
+        self.client_capacity = client_capacity
+        self.handshake_grace_s = handshake_grace_s
+        self.max_errors = max_errors
+        self.client_sndbuf = client_sndbuf
+        self._port = port
+        self._server: asyncio.Server | None = None
+        self._sessions: set[_Session] = set()
+        self._attached: list[MemoryCanLink] = []
+        self._changed = asyncio.Event()  # set whenever a client enters raw mode or leaves
+
+    @property
+    def port(self) -> int:
+        """The TCP port actually bound (valid after ``start``)."""
+        return self._port
+
+    @property
+    def url(self) -> str:
+        """The ``open_can`` URL of this server."""
+        return f"socketcand://{self.host}:{self.port}/{self.channel}"
+
+    @property
+    def clients(self) -> int:
+        """Clients currently connected (any state)."""
+        return len(self._sessions)
+
+    @property
+    def raw_clients(self) -> int:
+        """Clients that finished the handshake (``< rawmode >``) and receive frames."""
+        return sum(1 for s in self._sessions if s.raw)
+
+    async def wait_clients(self, n: int) -> None:
+        """Return once exactly ``n`` clients are in raw mode (an explicit readiness signal
+        for emulators and tests: "the daemon has connected", "that client has gone")."""
+        while self.raw_clients != n:
+            self._changed.clear()
+            await self._changed.wait()
+
+    def _notify(self) -> None:
+        self._changed.set()
+
+    def attach(self, name: str = "") -> MemoryCanLink:
+        """An in-process device on this bus (a :class:`~wamcell.links.base.CanLink`)."""
+        link = self.bus.attach(name)
+        self._attached.append(link)
+        return link
+
+    async def start(self) -> None:
+        if self._server is not None:
+            raise LinkError("socketcand server already started")
+        try:
+            self._server = await asyncio.start_server(self._on_client, self.host, self._port)
+        except OSError as exc:
+            raise LinkError(f"socketcand server cannot listen on {self.host}:{self._port}: {exc}") from exc
+        self._port = self._server.sockets[0].getsockname()[1]
+        log.info("socketcand server for %s on %s:%d", self.channel, self.host, self._port)
+
+    async def inject_error(self, error_class: int) -> None:
+        """Send a CAN error frame (``error_class`` bits, linux/can/error.h) to every client
+        in raw mode -- fault injection (STYLE 7), e.g. ``0x40`` for bus-off."""
+        element = sc.format_error_frame(error_class, time.time())
+        for session in list(self._sessions):
+            if session.raw:
+                session.writer.write(element)
+
+    async def aclose(self) -> None:
+        """Stop listening, disconnect every client, close the in-process links."""
+        if self._server is not None:
+            self._server.close()
+        sessions = list(self._sessions)
+        for session in sessions:
+            session.abort()
+        await asyncio.gather(*(s.done.wait() for s in sessions))
+        if self._server is not None:
+            await self._server.wait_closed()
+        for link in self._attached:
+            await link.aclose()
+
+    async def __aenter__(self) -> SocketcandServer:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    async def _on_client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        sock = writer.get_extra_info("socket")
+        if self.client_sndbuf is not None and sock is not None:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.client_sndbuf)
+        session = _Session(self, reader, writer)
+        self._sessions.add(session)
+        try:
+            await session.run()
+        except asyncio.CancelledError:
+            # Cancelled by our own aclose(): end quietly (asyncio.streams would otherwise log
+            # the cancelled handler task as an error on 3.11).
+            if not session.aborted:
+                raise
+        finally:
+            self._sessions.discard(session)
+            session.done.set()
+            self._notify()
+
+
+class _Session:
+    """One TCP client: handshake, commands from it, frames to it."""
+
+    def __init__(self, server: SocketcandServer, reader: asyncio.StreamReader,
+                 writer: asyncio.StreamWriter) -> None:
+        self.server = server
+        self.reader = reader
+        self.writer = writer
+        self.peer = str(writer.get_extra_info("peername"))
+        self.node: MemoryCanLink | None = None
+        self.raw = False
+        self.errors = 0
+        self.spoke = asyncio.Event()  # the client sent something after rawmode
+        self.done = asyncio.Event()
+        self._tx: asyncio.Task[None] | None = None
+        self._task = asyncio.current_task()
+        self.aborted = False
+        self._handlers = {"open": self._open, "rawmode": self._rawmode, "send": self._send,
+                          "echo": self._echo}
+
+    def abort(self) -> None:
+        self.aborted = True
+        if self._task is not None:
+            self._task.cancel()
+
+    async def run(self) -> None:
+        framer = sc.ElementFramer()
+        self.writer.write(sc.HI)
+        try:
+            while True:
+                data = await self.reader.read(65536)
+                if not data:
+                    return
+                if self.raw:
+                    self.spoke.set()
+                for item in framer.feed(data):
+                    if not await self._handle(item):
+                        return
+                await self.writer.drain()
+        except (ConnectionError, OSError) as exc:
+            log.info("socketcand client %s: %s", self.peer, exc)
+        finally:
+            await self._finish()
+
+    async def _handle(self, item: bytes | ProtocolError) -> bool:
+        """Act on one element; ``False`` ends the session."""
+        try:
+            if isinstance(item, ProtocolError):
+                raise item
+            cmd = sc.parse_element(item)
+            handler = self._handlers.get(cmd.verb)
+            if handler is None:
+                what = "is not supported by this server" if cmd.verb in UNSUPPORTED else "is unknown"
+                raise ProtocolError(f"command {cmd.verb!r} {what}")
+            await handler(cmd.args)
+            self.errors = 0
+        except ProtocolError as exc:
+            self.errors += 1
+            log.info("socketcand client %s: %s", self.peer, exc)
+            self.writer.write(sc.format_error(str(exc)))
+            if self.errors >= self.server.max_errors:
+                self.writer.write(sc.format_error("too many errors, closing"))
+                return False
+        return True
+
+    async def _open(self, args: tuple[str, ...]) -> None:
+        if self.node is not None:
+            raise ProtocolError("a bus is already open")
+        if args != (self.server.channel,):
+            raise ProtocolError(f"no bus {' '.join(args)!r} (this server has {self.server.channel!r})")
+        self.node = self.server.bus.attach(f"tcp{self.peer}", rx_capacity=self.server.client_capacity)
+        self.writer.write(sc.OK)
+
+    async def _rawmode(self, args: tuple[str, ...]) -> None:
+        if self.node is None:
+            raise ProtocolError("open a bus before rawmode")
+        if not self.raw:
+            self.node.inbox.clear()  # frames from before rawmode were not for this client
+            self.raw = True
+            self.server._notify()
+            self._tx = asyncio.create_task(self._forward(self.node), name=f"socketcand-tx-{self.peer}")
+        self.writer.write(sc.OK)
+
+    async def _send(self, args: tuple[str, ...]) -> None:
+        if self.node is None:
+            raise ProtocolError("open a bus before send")
+        await self.node.send(sc.parse_send(args))
+
+    async def _echo(self, args: tuple[str, ...]) -> None:
+        self.writer.write(sc.ECHO)
+
+    async def _forward(self, node: MemoryCanLink) -> None:
+        """Bus -> this client, in batches; a stalled client only stalls this task."""
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(self.spoke.wait(), self.server.handshake_grace_s)
+        try:
+            while True:
+                batch = [sc.format_frame(await node.recv())]
+                while len(batch) < BATCH and (frame := node.inbox.recv_nowait()) is not None:
+                    batch.append(sc.format_frame(frame))
+                self.writer.write(b"".join(batch))
+                await self.writer.drain()
+        except LinkClosed:
+            return
+        except (ConnectionError, OSError) as exc:
+            log.info("socketcand client %s gone while sending: %s", self.peer, exc)
+            self.writer.transport.abort()
+
+    async def _finish(self) -> None:
+        if self.node is not None:
+            if self.node.overruns:
+                log.warning("socketcand client %s lost %d frames (too slow)", self.peer, self.node.overruns)
+            await self.node.aclose()
+        if self._tx is not None:
+            self._tx.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._tx
+        if self.aborted:
+            self.writer.transport.abort()
+        else:
+            self.writer.close()  # flushes what is buffered (e.g. the last error reply)
+
