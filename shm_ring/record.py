@@ -1,0 +1,280 @@
+"""The ring record: one fixed-layout, versioned, struct-packed slot value (thesis 3.3, A.3).
+
+The thesis's reflective-memory ring gave both target PCs one shared memory; each node wrote its
+own region every integration step and read the others'. Here every node owns one *slot*, and a
+slot's value is a :class:`RingRecord`: a small header (who wrote it, a sequence number, the
+writer's cycle counter and clock, the current trigger) and the :class:`ArmState` the per-arm
+daemon shares in step 4 of ARCHITECTURE "One control cycle" (object pose estimate and twist,
+tool pose, rail position, task phase, health flags).
+
+This module is a pure codec (STYLE 1): :func:`encode` and :func:`decode`, no I/O, no clock.
+
+Layout version 1, little-endian, no padding, :data:`RECORD_SIZE` = 228 bytes::
+
+    off  size  field            type   meaning
+      0     2  magic            2s     b"WR"
+      2     2  version          u16    LAYOUT_VERSION (1)
+      4     2  size             u16    RECORD_SIZE, so a truncated or padded record is caught
+      6     1  node_id          u8     the writer's slot, 0..MAX_NODES-1
+      7     1  phase            u8     :class:`Phase`
+      8     4  incarnation      u32    random per node start; a change means "peer restarted"
+     12     8  seq              u64    per-incarnation write counter, starts at 1
+     20     8  cycle            i64    the writer's control-cycle counter (>= 0)
+     28     8  timestamp        f64    the writer's clock at write time, s
+     36     4  health           u32    :class:`Health` bits
+     40     4  trigger_id       u32    0 = no trigger yet (see shm_ring.trigger)
+     44     1  trigger_origin   u8     node that armed the trigger
+     45     1  flags            u8     bit 0 HEARTBEAT: a repeat while the writer is not cycling
+     46     2  reserved         2x     zero
+     48     8  trigger_cycle    i64    the writer's cycle at which it acts; -1 = disarmed
+     56    24  object_pos       3 f64  object position in the station frame {S}, m
+     80    32  object_quat      4 f64  object orientation in {S}, unit quaternion (w, x, y, z)
+    112    48  object_twist     6 f64  object velocity in {S}: (vx, vy, vz) m/s, (wx, wy, wz) rad/s
+    160    24  tool_pos         3 f64  this arm's tool-frame position in {S}, m
+    184    32  tool_quat        4 f64  this arm's tool-frame orientation in {S} (w, x, y, z)
+    216     8  rail_pos         f64    rail (RTU) carriage position from {S}, m (thesis 3.5, A.3)
+    224     4  crc32            u32    zlib.crc32 of bytes 0..223
+
+A pose travels as position plus quaternion (7 numbers) rather than a 4x4 matrix (16): smaller,
+and no redundant rotation to disagree with itself. Any change to this table bumps
+:data:`LAYOUT_VERSION`; a reader refuses other versions (:class:`~wamcell.errors.ProtocolError`),
+so two nodes built from different layouts fail loudly instead of misreading each other.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import struct
+import zlib
+from dataclasses import dataclass, field
+from typing import cast
+
+from wamcell.errors import ProtocolError
+
+MAGIC = b"WR"
+LAYOUT_VERSION = 1
+#: Slots in one ring (node ids 0..MAX_NODES-1). The thesis cell has two; the wire allows more.
+MAX_NODES = 16
+#: ``trigger_cycle`` value meaning "no trigger armed".
+NO_CYCLE = -1
+#: ``flags`` bit: the record repeats the writer's last state while it is not cycling; its
+#: ``cycle`` did not advance, so it says nothing about the writer's cycle timing.
+FLAG_HEARTBEAT = 0x01
+_KNOWN_FLAGS = FLAG_HEARTBEAT
+
+_HEADER = "<2sHHBBIQqdIIBB2xq"
+_BODY = "3d4d6d3d4dd"
+_PAYLOAD = struct.Struct(_HEADER + _BODY)
+_CRC = struct.Struct("<I")
+RECORD_SIZE = _PAYLOAD.size + _CRC.size
+
+_U32 = 0xFFFF_FFFF
+_U64 = 0xFFFF_FFFF_FFFF_FFFF
+_I64_MAX = 0x7FFF_FFFF_FFFF_FFFF
+
+
+class Phase(enum.IntEnum):
+    """The task phase a node reports (the A.3 state machine of the per-arm daemon)."""
+
+    STARTUP = 0       # libbarrett start-up sequence, pucks and rail coming up
+    RAIL_HOMING = 1   # HM; BG; then PA to the initial position (A.3)
+    TO_GRASP = 2      # the arm's own grasp-state trajectory (A.3, Figure A.7)
+    WAIT_TRIGGER = 3  # at the grasp pose, ready, waiting for the shared trigger
+    COOPERATIVE = 4   # the triggered secondary trajectory with the object
+    HOLD = 5          # holding pose (end of trajectory, or a stale/dead peer)
+    STOPPING = 6      # graceful stop: ramping to a safe hold
+    IDLE = 7          # not commanding torque
+    FAULT = 8         # went safe after a fault
+
+
+class Health(enum.IntFlag):
+    """Health bits a node reports; 0 (``OK``) means nothing is wrong."""
+
+    OK = 0
+    ESTOP = 1 << 0          # safety system stopped the arm
+    PUCK_FAULT = 1 << 1     # a motor puck faulted or went silent
+    RAIL_FAULT = 1 << 2     # Galil error or limit
+    BUS_ERROR = 1 << 3      # CAN bus error / bus-off
+    OVERRUN = 1 << 4        # the last cycle overran its period
+    PEER_LOST = 1 << 5      # this node sees a peer stale or dead
+    CONTROL_ERROR = 1 << 6  # the control law could not produce a command
+    SAFE_HOLD = 1 << 7      # commanding a safe hold instead of the task
+
+
+_KNOWN_HEALTH = 0
+for _flag in Health:
+    _KNOWN_HEALTH |= int(_flag)
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+Vec6 = tuple[float, float, float, float, float, float]
+
+_IDENTITY: Quat = (1.0, 0.0, 0.0, 0.0)
+_ZERO3: Vec3 = (0.0, 0.0, 0.0)
+_ZERO6: Vec6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """What one arm shares every cycle (ARCHITECTURE "One control cycle", step 4).
+
+    Frames: everything in the station frame {S}; quaternions are (w, x, y, z). Units: m, m/s,
+    rad/s. The codec checks shape and finiteness, not physics (a quaternion's norm is the
+    controller's business).
+    """
+
+    phase: Phase = Phase.STARTUP
+    health: Health = Health.OK
+    object_pos: Vec3 = _ZERO3
+    object_quat: Quat = _IDENTITY
+    object_twist: Vec6 = _ZERO6
+    tool_pos: Vec3 = _ZERO3
+    tool_quat: Quat = _IDENTITY
+    rail_pos: float = 0.0
+
+
+@dataclass(frozen=True)
+class TriggerWire:
+    """The trigger as it travels in a record (see :mod:`shm_ring.trigger` for its meaning).
+
+    ``cycle`` is in the *writer's* cycle numbering; :data:`NO_CYCLE` means disarmed.
+    ``trigger_id`` 0 means no trigger was ever armed in this ring.
+    """
+
+    trigger_id: int = 0
+    origin: int = 0
+    cycle: int = NO_CYCLE
+
+
+@dataclass(frozen=True)
+class RingRecord:
+    """One slot value: header plus :class:`ArmState`. ``timestamp`` is the writer's clock, s.
+
+    ``heartbeat`` marks a repeat sent while the writer is not cycling (:data:`FLAG_HEARTBEAT`).
+    """
+
+    node_id: int
+    incarnation: int
+    seq: int
+    cycle: int
+    timestamp: float
+    trigger: TriggerWire = field(default_factory=TriggerWire)
+    state: ArmState = field(default_factory=ArmState)
+    heartbeat: bool = False
+
+
+def encode(record: RingRecord) -> bytes:
+    """Pack ``record`` into :data:`RECORD_SIZE` bytes.
+
+    Raises :class:`ProtocolError` for a value the layout cannot carry (out of range, wrong
+    vector length, non-finite float, unknown phase or health bit); nothing is half-written.
+    """
+    _check_header(record)
+    s = record.state
+    floats = (
+        _vec("object_pos", s.object_pos, 3)
+        + _vec("object_quat", s.object_quat, 4)
+        + _vec("object_twist", s.object_twist, 6)
+        + _vec("tool_pos", s.tool_pos, 3)
+        + _vec("tool_quat", s.tool_quat, 4)
+        + _vec("rail_pos", (s.rail_pos,), 1)
+    )
+    payload = _PAYLOAD.pack(
+        MAGIC, LAYOUT_VERSION, RECORD_SIZE, record.node_id, _phase(s.phase), record.incarnation,
+        record.seq, record.cycle, _finite("timestamp", record.timestamp), _health(s.health),
+        record.trigger.trigger_id, record.trigger.origin, FLAG_HEARTBEAT if record.heartbeat else 0,
+        record.trigger.cycle, *floats,
+    )
+    return payload + _CRC.pack(zlib.crc32(payload))
+
+
+def decode(data: bytes | bytearray | memoryview) -> RingRecord:
+    """Unpack one record; raise :class:`ProtocolError` saying what is wrong if it is malformed.
+
+    Checked in this order, so the message names the first real problem: length, magic,
+    layout version (an *incompatible* peer), the embedded size, CRC (corruption), then every
+    field's range and finiteness.
+    """
+    raw = bytes(data)
+    if len(raw) < 4 or raw[:2] != MAGIC:
+        raise ProtocolError(f"ring record: bad magic {raw[:2]!r} in {len(raw)} bytes (expected {MAGIC!r})")
+    version = int.from_bytes(raw[2:4], "little")
+    if version != LAYOUT_VERSION:
+        raise ProtocolError(
+            f"ring record: incompatible layout version {version} (this node speaks {LAYOUT_VERSION})"
+        )
+    if len(raw) != RECORD_SIZE:
+        raise ProtocolError(f"ring record: {len(raw)} bytes, expected {RECORD_SIZE}")
+    payload, (crc,) = raw[:-_CRC.size], _CRC.unpack(raw[-_CRC.size:])
+    if (computed := zlib.crc32(payload)) != crc:
+        raise ProtocolError(f"ring record: CRC mismatch (got {crc:#010x}, computed {computed:#010x})")
+    (_, _, size, node_id, phase, incarnation, seq, cycle, timestamp, health,
+     trigger_id, origin, flags, trigger_cycle, *floats) = _PAYLOAD.unpack(payload)
+    if size != RECORD_SIZE:
+        raise ProtocolError(f"ring record: size field {size}, expected {RECORD_SIZE}")
+    if flags & ~_KNOWN_FLAGS:
+        raise ProtocolError(f"ring record: unknown flag bits {flags & ~_KNOWN_FLAGS:#x}")
+    state = ArmState(
+        phase=_decode_phase(phase),
+        health=_decode_health(health),
+        object_pos=cast(Vec3, _vec("object_pos", tuple(floats[0:3]), 3)),
+        object_quat=cast(Quat, _vec("object_quat", tuple(floats[3:7]), 4)),
+        object_twist=cast(Vec6, _vec("object_twist", tuple(floats[7:13]), 6)),
+        tool_pos=cast(Vec3, _vec("tool_pos", tuple(floats[13:16]), 3)),
+        tool_quat=cast(Quat, _vec("tool_quat", tuple(floats[16:20]), 4)),
+        rail_pos=_finite("rail_pos", floats[20]),
+    )
+    record = RingRecord(node_id, incarnation, seq, cycle, _finite("timestamp", timestamp),
+                        TriggerWire(trigger_id, origin, trigger_cycle), state, bool(flags & FLAG_HEARTBEAT))
+    _check_header(record)
+    return record
+
+
+def _check_header(r: RingRecord) -> None:
+    checks = (
+        ("node_id", r.node_id, 0 <= r.node_id < MAX_NODES, f"0..{MAX_NODES - 1}"),
+        ("incarnation", r.incarnation, 0 <= r.incarnation <= _U32, "a u32"),
+        ("seq", r.seq, 1 <= r.seq <= _U64, "1..2**64-1"),
+        ("cycle", r.cycle, 0 <= r.cycle <= _I64_MAX, "a cycle >= 0"),
+        ("trigger_id", r.trigger.trigger_id, 0 <= r.trigger.trigger_id <= _U32, "a u32"),
+        ("trigger_origin", r.trigger.origin, 0 <= r.trigger.origin < MAX_NODES, f"0..{MAX_NODES - 1}"),
+        ("trigger_cycle", r.trigger.cycle, NO_CYCLE <= r.trigger.cycle <= _I64_MAX,
+         f"a cycle >= 0 or {NO_CYCLE}"),
+    )
+    for name, value, ok, expected in checks:
+        if not (isinstance(value, int) and ok):
+            raise ProtocolError(f"ring record: {name} = {value!r} (expected {expected})")
+
+
+def _vec(name: str, values: tuple[float, ...], n: int) -> tuple[float, ...]:
+    if len(values) != n:
+        raise ProtocolError(f"ring record: {name} has {len(values)} values, expected {n}")
+    return tuple(_finite(name, v) for v in values)
+
+
+def _finite(name: str, value: float) -> float:
+    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
+        raise ProtocolError(f"ring record: {name} = {value!r} (expected a finite number)")
+    return float(value)
+
+
+def _phase(phase: Phase) -> int:
+    return int(_decode_phase(int(phase)))
+
+
+def _decode_phase(value: int) -> Phase:
+    try:
+        return Phase(value)
+    except ValueError:
+        raise ProtocolError(f"ring record: unknown phase {value}") from None
+
+
+def _health(health: Health) -> int:
+    return int(_decode_health(int(health)))
+
+
+def _decode_health(value: int) -> Health:
+    if value & ~_KNOWN_HEALTH:
+        raise ProtocolError(f"ring record: unknown health bits {value & ~_KNOWN_HEALTH:#x}")
+    return Health(value)
