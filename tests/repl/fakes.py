@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from wamcell.errors import LinkClosed, ProtocolError
+from wamcell.protocols.frame import CanFrame
 from wamcell.repl.language import Command, CommandTable, Param
 from wamcell.repl.shell import Output
 
@@ -78,3 +79,46 @@ class FakeSession:
     async def _fallback(self, line: str) -> None:
         self.passed.append(line)
         self.out.line(f"passed {line}")
+
+
+class FakeLink:
+    """A :class:`wamcell.links.base.CanLink` whose far side is a ``responder`` function:
+    every sent frame is recorded and the responder's frames are queued for ``recv``."""
+
+    def __init__(self, responder: Callable[[CanFrame], list[CanFrame]] | None = None) -> None:
+        self.sent: list[CanFrame] = []
+        self.inbox: asyncio.Queue[CanFrame | None] = asyncio.Queue()
+        self.responder = responder
+        self.closed = False
+
+    async def send(self, frame: CanFrame) -> None:
+        if self.closed:
+            raise LinkClosed("fake link closed")
+        self.sent.append(frame)
+        for reply in self.responder(frame) if self.responder else []:
+            self.inbox.put_nowait(reply)
+
+    def inject(self, frame: CanFrame) -> None:
+        self.inbox.put_nowait(frame)
+
+    def hang_up(self) -> None:
+        self.inbox.put_nowait(None)
+
+    async def recv(self, timeout: float | None = None) -> CanFrame:
+        item = await self.inbox.get()
+        if item is None:
+            self.closed = True
+            raise LinkClosed("fake link closed")
+        return item
+
+    def __aiter__(self) -> FakeLink:
+        return self
+
+    async def __anext__(self) -> CanFrame:
+        try:
+            return await self.recv()
+        except LinkClosed:
+            raise StopAsyncIteration from None
+
+    async def aclose(self) -> None:
+        self.closed = True
