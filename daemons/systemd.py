@@ -32,10 +32,10 @@ def watchdog_period(env: Mapping[str, str], pid: int | None = None) -> float | N
     (default: this process) -- otherwise the watchdog belongs to someone else.
     """
     usec = env.get("WATCHDOG_USEC", "")
-    if not usec.isdigit() or int(usec) <= 0:
+    if not (usec.isascii() and usec.isdigit()) or int(usec) <= 0:
         return None
     owner = env.get("WATCHDOG_PID", "")
-    if owner and (not owner.isdigit() or int(owner) != (os.getpid() if pid is None else pid)):
+    if owner and (not (owner.isascii() and owner.isdigit()) or int(owner) != (os.getpid() if pid is None else pid)):
         return None
     return int(usec) / 1e6
 
