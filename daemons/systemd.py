@@ -35,7 +35,8 @@ def watchdog_period(env: Mapping[str, str], pid: int | None = None) -> float | N
     if not (usec.isascii() and usec.isdigit()) or int(usec) <= 0:
         return None
     owner = env.get("WATCHDOG_PID", "")
-    if owner and (not (owner.isascii() and owner.isdigit()) or int(owner) != (os.getpid() if pid is None else pid)):
+    me = os.getpid() if pid is None else pid
+    if owner and (not (owner.isascii() and owner.isdigit()) or int(owner) != me):
         return None
     return int(usec) / 1e6
 
