@@ -4,9 +4,18 @@ pyproject) and async tests must not leak tasks."""
 from __future__ import annotations
 
 import asyncio
+import os
 from collections.abc import AsyncIterator
 
 import pytest
+from hypothesis import settings
+
+# Two shared cores: wall-clock deadlines per example would make property tests flaky.
+# In CI (CI=true) examples are derandomized so a green run is reproducible; locally they
+# explore freely and hypothesis keeps failing examples in .hypothesis/.
+settings.register_profile("dev", deadline=None)
+settings.register_profile("ci", deadline=None, derandomize=True, print_blob=True)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
 @pytest.fixture(autouse=True)
