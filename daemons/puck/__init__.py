@@ -1,0 +1,6 @@
+"""Host side of the WAM puck bus: :class:`~daemons.puck.driver.PuckDriver`."""
+
+from daemons.puck.config import CycleStats, DriverConfig
+from daemons.puck.driver import DriverState, PuckDriver, PuckInfo
+
+__all__ = ["CycleStats", "DriverConfig", "DriverState", "PuckDriver", "PuckInfo"]

@@ -1,0 +1,442 @@
+"""One emulated WAM CAN bus: the pucks, their plant, the wire model and the faults.
+
+:class:`WamBusEmulator` sits on any :class:`~wamcell.links.base.CanLink` (a MemoryBus node,
+a socketcand server's in-process attachment, a python-can link) and any
+:class:`~wamcell.clock.Clock`. Host frames are decoded once with the shared codec
+(:func:`wamcell.protocols.puck.parse_host_frame`) and handed to every puck that listens to
+the destination (its id, or a group in GRPA/B/C). Replies pass through the fault set, then
+the wire model, then a single sender task; the emulator's own frames are also "heard" by
+its own pucks (the safety puck overhears the position replies, as on a real bus).
+
+Malformed host frames are ignored and counted (``stats["bad_frames"]``): a puck's firmware
+discards what it cannot parse; nothing on the bus can crash the emulator.
+
+Physics: the arm is a :class:`emulators.physics.JointPlant`. If the emulator owns it (the
+default stand-in :class:`~emulators.wam_puck.plant.InertiaPlant`), it advances it lazily to
+the current time in ``physics_dt_s`` sub-steps whenever a frame arrives or is sent, so a run
+on simulated time is deterministic; an external plant is stepped by its owner.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import heapq
+import math
+from collections.abc import Callable, Coroutine, Mapping
+from typing import Any
+
+import numpy as np
+
+from emulators.physics import JointPlant
+from emulators.wam_puck.config import BusConfig, FaultConfig
+from emulators.wam_puck.faults import FaultSet
+from emulators.wam_puck.ftsensor import ForceTorqueSensor, Wrench
+from emulators.wam_puck.motor import MotorPuck
+from emulators.wam_puck.plant import InertiaPlant, Steppable
+from emulators.wam_puck.puck import Puck
+from emulators.wam_puck.safety import SafetyPuck
+from emulators.wam_puck.store import hand_defaults, motor_defaults
+from emulators.wam_puck.timing import WireModel
+from wamcell.clock import Clock
+from wamcell.config import from_mapping
+from wamcell.errors import ConfigError, LinkError, ProtocolError
+from wamcell.links.base import CanLink
+from wamcell.protocols.frame import CanFrame
+from wamcell.protocols.puck import GetRequest, SetRequest, TorqueCommand, make_set, parse_host_frame
+from wamcell.protocols.puck.ids import FROM_MASK, GROUP_FLAG
+from wamcell.protocols.puck.states import SafetyMode
+from wamcell.transmission import transmission
+
+
+def _wake(fut: asyncio.Future[None]) -> None:
+    if not fut.done():
+        fut.set_result(None)
+
+
+class _Axis:
+    """Motor ``i`` of the plant, through the drive ratios (implements ``MotorAxis``)."""
+
+    def __init__(self, bus: WamBusEmulator, i: int) -> None:
+        self._bus, self._i = bus, i
+
+    def counts(self) -> float:
+        return float(self._bus.motor_counts()[self._i])
+
+    def velocity(self) -> float:
+        return float(self._bus.motor_velocities()[self._i])
+
+    def joint_angle(self) -> float:
+        return float(self._bus.plant.joint_positions()[self._i])
+
+
+class WamBusEmulator:
+    """The device side of one WAM bus. Start with :meth:`run` (returns when stopped)."""
+
+    def __init__(self, cfg: BusConfig, link: CanLink, clock: Clock, *, plant: JointPlant | None = None,
+                 own_plant: bool | None = None, log: Callable[[CanFrame], None] | None = None,
+                 on_bus_off: Callable[[], Coroutine[Any, Any, None]] | None = None,
+                 wrench: Wrench | None = None) -> None:
+        self.cfg = cfg
+        self.link = link
+        self.clock = clock
+        self.log = log
+        self.on_bus_off = on_bus_off
+        self.transmission = transmission(cfg.arm)
+        self.plant: JointPlant = (
+            plant if plant is not None else InertiaPlant(cfg.initial_q, cfg.inertia, cfg.damping))
+        self.own_plant = (plant is None) if own_plant is None else own_plant
+        if self.own_plant and not isinstance(self.plant, Steppable):
+            raise ConfigError("own_plant needs a plant with step(dt)", key="plant")
+        self._step = self.plant.step if isinstance(self.plant, Steppable) else None
+        self.faults = FaultSet(cfg.seed)
+        self.wire = WireModel(cfg.timing.bit_rate, stuffing=cfg.timing.stuffing,
+                              latency=cfg.timing.reply_latency_s if cfg.timing.enabled else 0.0)
+        self.stats: dict[str, int] = dict.fromkeys(
+            ("host_frames", "bad_frames", "replies", "dropped", "duplicated", "corrupted", "delayed",
+             "tx_lost", "bus_off_lost", "broadcasts"), 0)
+        self._t0 = clock.now()
+        self._t_phys = self._t0
+        self._cache_t = math.nan
+        self._counts = np.zeros(7)
+        self._velocities = np.zeros(7)
+        self._heap: list[tuple[float, int, CanFrame]] = []
+        self._seq = 0
+        self._wakeup: asyncio.Future[None] | None = None
+        self._handles: set[asyncio.TimerHandle] = set()
+        self._tasks: list[asyncio.Task[None]] = []
+        self._side_tasks: set[asyncio.Task[None]] = set()
+        self._stopped = asyncio.Event()
+        self._bus_off_reported = False
+        self.devices: dict[int, Puck] = {}
+        self._build(wrench)
+
+    # --- construction -------------------------------------------------------------------
+    def _vers(self, node: int, default: int) -> int:
+        return self.cfg.vers_overrides.get(str(node), default)
+
+    def _build(self, wrench: Wrench | None) -> None:
+        c = self.cfg
+        self.motors = [
+            MotorPuck(n, self, motor_defaults(n), axis=_Axis(self, n - 1),
+                      main_vers=self._vers(n, c.motor_vers), monitor_vers=c.monitor_vers,
+                      wake_time_s=c.wake_time_s, brake=c.brake,
+                      keep_position_on_reset=c.keep_position_on_estop)
+            for n in range(1, 8)
+        ]
+        self.safety = SafetyPuck(self, c.safety, c.pendant, self._safety_changed, monitor_vers=c.monitor_vers)
+        devices: list[Puck] = [*self.motors, self.safety]
+        if c.ft:
+            devices.append(ForceTorqueSensor(self, monitor_vers=c.monitor_vers, wake_time_s=c.wake_time_s,
+                                             wrench=wrench))
+        if c.hand:
+            devices += [MotorPuck(n, self, hand_defaults(n), axis=None, main_vers=self._vers(n, c.motor_vers),
+                                  monitor_vers=c.monitor_vers, wake_time_s=c.wake_time_s)
+                        for n in range(11, 15)]
+        self.devices = {d.node: d for d in devices}
+
+    # --- BusContext ---------------------------------------------------------------------
+    def now(self) -> float:
+        return self.clock.now()
+
+    def call_later(self, delay: float, fn: Callable[[], None]) -> None:
+        loop = asyncio.get_running_loop()
+        holder: list[asyncio.TimerHandle] = []
+
+        def fire() -> None:
+            self._handles.discard(holder[0])
+            self.advance(self.now())
+            fn()
+            self._apply_torques()
+
+        handle = loop.call_later(max(0.0, delay), fire)
+        holder.append(handle)
+        self._handles.add(handle)
+
+    def fault(self, kind: str, node: int) -> FaultConfig | None:
+        return self.faults.active(kind, node, self.now())
+
+    # --- physics --------------------------------------------------------------------------
+    def motor_counts(self) -> np.ndarray:
+        self._refresh()
+        return self._counts
+
+    def motor_velocities(self) -> np.ndarray:
+        self._refresh()
+        return self._velocities
+
+    def _refresh(self) -> None:
+        t = self._t_phys
+        if t != self._cache_t:
+            self._counts = self.transmission.motor_counts(self.plant.joint_positions())
+            self._velocities = self.transmission.j2pp @ self.plant.joint_velocities()
+            self._cache_t = t
+
+    def _apply_torques(self) -> None:
+        tau_m = np.array([m.motor_torque() for m in self.motors])
+        self.plant.set_joint_torques(self.transmission.j2mp.T @ tau_m)
+
+    def advance(self, now: float) -> None:
+        """Bring the owned plant to ``now`` (sub-steps of ``physics_dt_s``, torques per step)."""
+        if not self.own_plant:
+            self._t_phys = now
+            self._cache_t = math.nan
+            return
+        step = self._step
+        assert step is not None
+        dt_max = self.cfg.physics_dt_s
+        while now - self._t_phys > 1e-12:
+            dt = min(dt_max, now - self._t_phys)
+            self._apply_torques()
+            step(dt)
+            for m in self.motors:
+                m.step(dt)
+            self._t_phys += dt
+        self._cache_t = math.nan
+
+    # --- running -----------------------------------------------------------------------------
+    async def run(self) -> None:
+        """Receive and answer until :meth:`stop` or the link closes."""
+        self._t0 = self._t_phys = self.now()
+        for spec in self.cfg.faults:
+            self.inject(spec, t0=self._t0)
+        self.safety.power_up()
+        self._apply_torques()
+        self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
+                       asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
+        try:
+            await self._stopped.wait()
+        finally:
+            await self._shutdown()
+
+    def stop(self) -> None:
+        self._stopped.set()
+
+    async def _shutdown(self) -> None:
+        for h in self._handles:
+            h.cancel()
+        self._handles.clear()
+        for t in self._tasks:
+            t.cancel()
+        for t in self._tasks:
+            with contextlib.suppress(asyncio.CancelledError, LinkError):
+                await t
+        self._tasks = []
+
+    async def _receiver(self) -> None:
+        try:
+            async for frame in self.link:
+                self.on_frame(frame)
+        except LinkError:
+            pass
+        finally:
+            self._stopped.set()
+
+    async def _wait(self, delay: float | None) -> None:
+        """Until ``delay`` s pass or a frame is queued (loop timers: exact on simulated time,
+        as coarse as the event loop on real time)."""
+        loop = asyncio.get_running_loop()
+        fut: asyncio.Future[None] = loop.create_future()
+        self._wakeup = fut
+        handle = loop.call_later(delay, _wake, fut) if delay is not None else None
+        try:
+            await fut
+        finally:
+            self._wakeup = None
+            if handle is not None:
+                handle.cancel()
+
+    async def _sender(self) -> None:
+        while True:
+            if not self._heap:
+                await self._wait(None)
+                continue
+            due = self._heap[0][0]
+            now = self.now()
+            if self.cfg.timing.pace and due > now:
+                await self._wait(due - now)
+                continue  # re-read the heap: an earlier frame may have been queued
+            _, _, frame = heapq.heappop(self._heap)
+            if self.faults.active("bus_off", 0, self.now()) is not None:
+                self.stats["bus_off_lost"] += 1
+                continue
+            self.advance(self.now())
+            await self.link.send(frame)
+            if self.log is not None:
+                self.log(frame)
+            self._overhear(frame)
+
+    def _queue(self, due: float, frame: CanFrame) -> None:
+        self._seq += 1
+        heapq.heappush(self._heap, (due, self._seq, frame))
+        if self._wakeup is not None:
+            _wake(self._wakeup)
+
+    # --- frames in ---------------------------------------------------------------------------
+    def on_frame(self, frame: CanFrame) -> None:
+        """Handle one frame from the wire (public for direct-call tests)."""
+        now = self.now()
+        if self.faults.active("bus_off", 0, now) is not None:
+            self.stats["bus_off_lost"] += 1
+            self._report_bus_off()
+            return
+        if self.faults.take("tx_loss", 0, -1, now) is not None:
+            self.stats["tx_lost"] += 1
+            return
+        self.advance(now)
+        self.wire.observe(frame, now)
+        if self.log is not None:
+            self.log(frame)
+        if frame.can_id & FROM_MASK:
+            self._overhear(frame)  # another node's frame (e.g. a puck on a shared bus)
+            return
+        self.stats["host_frames"] += 1
+        try:
+            req = parse_host_frame(frame)
+        except ProtocolError:
+            self.stats["bad_frames"] += 1
+            return
+        self._dispatch(req, now)
+
+    def _targets(self, dest: int, group: bool) -> list[Puck]:
+        return [d for d in self.devices.values() if d.listens(dest, group)]
+
+    def _dispatch(self, req: GetRequest | SetRequest | TorqueCommand, now: float) -> None:
+        if isinstance(req, TorqueCommand):
+            for d in self._targets(req.group, True):
+                d.on_torques(req)
+        elif isinstance(req, SetRequest):
+            for d in self._targets(req.dest, req.group):
+                d.on_set(req.prop_id, req.value)
+        else:
+            if req.group and req.dest == 4 and req.prop_id == 48:
+                self.wire.cycle_start(now)
+            replies: list[CanFrame] = []
+            for d in self._targets(req.dest, req.group):
+                replies += d.on_get(req.prop_id)
+            self._send_replies(replies, now)
+        self._apply_torques()
+
+    def _send_replies(self, replies: list[CanFrame], now: float) -> None:
+        ready: list[tuple[float, CanFrame]] = []
+        for original in replies:
+            frame = original
+            node = (frame.can_id & FROM_MASK) >> 5
+            prop = 48 if frame.can_id & 0x1F == 3 else (frame.data[0] & 0x7F if frame.data else -1)
+            if self.faults.take("drop", node, prop, now) is not None:
+                self.stats["dropped"] += 1
+                continue
+            t = now + self.wire.latency
+            delay = self.faults.take("delay", node, prop, now)
+            if delay is not None:
+                self.stats["delayed"] += 1
+                t += delay.value
+            bad = self.faults.take("corrupt", node, prop, now)
+            if bad is not None and bad.byte < len(frame.data):
+                data = bytearray(frame.data)
+                data[bad.byte] ^= bad.xor
+                frame = CanFrame(frame.can_id, bytes(data))
+                self.stats["corrupted"] += 1
+            ready.append((t, frame))
+            if self.faults.take("duplicate", node, prop, now) is not None:
+                self.stats["duplicated"] += 1
+                ready.append((t, frame))
+        for due, frame in self.wire.schedule(ready):
+            self.stats["replies"] += 1
+            self._queue(due if self.cfg.timing.enabled else now, frame)
+
+    def _overhear(self, frame: CanFrame) -> None:
+        """Our own (or another node's) puck→group frame reaches the pucks in that group."""
+        if not frame.can_id & GROUP_FLAG:
+            return
+        group, sender = frame.can_id & 0x1F, (frame.can_id & FROM_MASK) >> 5
+        is_set = len(frame.data) in (4, 6) and bool(frame.data[0] & 0x80) and group in (0, 1, 2, 4, 5)
+        for d in self.devices.values():
+            if d.node != sender and group in d.groups:
+                try:
+                    if is_set:
+                        d.on_set(frame.data[0] & 0x7F, int.from_bytes(frame.data[2:], "little", signed=True))
+                    else:
+                        d.overhear(frame)
+                except ProtocolError:
+                    self.stats["bad_frames"] += 1
+        if is_set:
+            self._apply_torques()
+
+    # --- safety effects -------------------------------------------------------------------
+    def _safety_changed(self, mode: SafetyMode, reason: str) -> None:
+        """The safety puck changed MODE: tell the motor pucks (broadcast 0x540, §3.3)."""
+        now = self.now()
+        if mode == SafetyMode.ESTOP:
+            for d in self.devices.values():
+                if d is not self.safety:
+                    d.reboot_to_monitor()
+        value = 2 if mode == SafetyMode.ACTIVE else 0
+        frame = make_set(0, 8, value, group=True, dlc=4, sender=10)
+        self.stats["broadcasts"] += 1
+        self._overhear(frame)
+        for due, f in self.wire.schedule([(now + self.wire.latency, frame)]):
+            self._queue(due if self.cfg.timing.enabled else now, f)
+        self._apply_torques()
+
+    def _report_bus_off(self) -> None:
+        if not self._bus_off_reported and self.on_bus_off is not None:
+            self._bus_off_reported = True
+            task = asyncio.get_running_loop().create_task(self.on_bus_off())
+            self._side_tasks.add(task)
+            task.add_done_callback(self._side_tasks.discard)
+
+    # --- run-time control API ---------------------------------------------------------------
+    def press(self, button: str) -> bool:
+        """Pendant button ``estop`` | ``idle`` | ``activate``; returns whether MODE changed."""
+        if button not in ("estop", "idle", "activate"):
+            raise ConfigError(f"unknown pendant button {button!r}", value=button,
+                              expected="estop, idle, activate")
+        self.advance(self.now())
+        changed = self.safety.press(button)
+        self._apply_torques()
+        return changed
+
+    def set_pendant(self, mode: str) -> None:
+        if mode not in ("auto", "manual"):
+            raise ConfigError(f"unknown pendant mode {mode!r}", value=mode, expected="auto, manual")
+        self.safety.pendant_mode = mode  # type: ignore[assignment]
+
+    def inject(self, spec: FaultConfig | Mapping[str, Any], *, t0: float | None = None) -> None:
+        """Add a fault now (``start_s`` counts from now, or from ``t0``)."""
+        if not isinstance(spec, FaultConfig):
+            spec = from_mapping(FaultConfig, spec, "fault")
+        start = self.now() if t0 is None else t0
+        self.faults.add(spec, start)
+        if spec.kind == "reset_to_monitor":
+            self.call_later(start + spec.start_s - self.now(), lambda: self._reset(spec))
+        if spec.kind == "bus_off":
+            self._bus_off_reported = False
+            if spec.start_s <= 0:
+                self._report_bus_off()
+
+    def _reset(self, spec: FaultConfig) -> None:
+        for m in self.motors:
+            if spec.puck in (0, m.node):
+                m.reboot_to_monitor()
+                if spec.value == 1:
+                    m.lose_position()
+
+    def clear_faults(self, kind: str | None = None) -> int:
+        return self.faults.clear(kind)
+
+    def state(self) -> dict[str, object]:
+        """A JSON-friendly snapshot: safety, pucks, plant, wire and counters."""
+        self.advance(self.now())
+        w = self.wire.stats
+        return {
+            "name": self.cfg.name, "time": self.now() - self._t0,
+            "safety": self.safety.state(),
+            "pucks": [d.state() for d in self.devices.values() if d is not self.safety],
+            "q": [round(float(v), 6) for v in self.plant.joint_positions()],
+            "wire": {"cycles": w.cycles, "last_period_s": w.last_period_s, "last_busy_s": w.last_busy_s,
+                     "last_utilisation": w.last_utilisation, "max_utilisation": w.max_utilisation,
+                     "mean_utilisation": w.mean_utilisation},
+            "stats": dict(self.stats),
+            "faults": self.faults.describe(),
+        }

@@ -1,0 +1,234 @@
+"""The emulated safety puck (node 10): modes, pendant, TL/VL limits, heartbeat, PEN.
+
+It listens to groups 1 and 2 (packed torques: TL1/TL2) and 3 (position replies: heartbeat
+and the elbow-point velocity for VL1/VL2) and never answers them (reference §1.4, §4.6).
+
+* MODE: ESTOP (power-up) / IDLE / ACTIVE. The pendant moves it (E-stop, Shift-Idle,
+  Shift-Activate); a host SET MODE is obeyed only towards safety (ACTIVE→IDLE, any→ESTOP):
+  ESTOP→IDLE and IDLE→ACTIVE from software are refused (reference §4.1).
+* TL2 exceeded by any slot while ACTIVE → IDLE; TL1 → PEN torque WARNING.
+* Velocity (reference §8.6, our model): joint angles from the overheard motor counts of
+  pucks 1-4 (wam7w drive ratios, CTS 4096) → the point ``elbow_point_m`` along the forearm
+  (Table 3.1 DH) → speed between successive samples, compared in Q4.12 m/s. VL2 exceeded →
+  IDLE; still above after ``velocity_estop_s`` → ESTOP. VL = 0 disables. Checks need ZERO
+  = 1; each sample while IFAULT > 0 is skipped and decrements IFAULT.
+* Heartbeat: no group-3 traffic for ``heartbeat_timeout_s`` while ACTIVE → IDLE (§8.4).
+* PEN: one-hot levels (faults latch until the next activation), display 'E' in ESTOP,
+  'H' after a heartbeat fault, 'L' after a torque or velocity fault, else '0' (our choice:
+  the reference lists the characters but not when each is shown); lights follow MODE.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from emulators.wam_puck.config import PendantConfig, SafetyConfig
+from emulators.wam_puck.puck import BusContext, Puck
+from emulators.wam_puck.store import safety_defaults
+from wamcell.protocols.frame import CanFrame
+from wamcell.protocols.puck.packed import TorqueCommand, parse_position
+from wamcell.protocols.puck.pendant import SEVEN_SEGMENT, Button, Level, PendantState, encode_pen
+from wamcell.protocols.puck.properties import Kind
+from wamcell.protocols.puck.states import SafetyMode
+from wamcell.transmission import transmission
+from wamcell.wam_data import DH_TABLE
+
+BUTTONS = {"estop": Button.ESTOP, "idle": Button.IDLE, "activate": Button.ACTIVATE}
+
+
+def elbow_point(q: np.ndarray, along: float) -> np.ndarray:
+    """Base-frame position of the point ``along`` m down the forearm (z4), standard DH (2.20)."""
+    t = np.eye(4)
+    for row, angle in zip(DH_TABLE[:4], q, strict=True):
+        th = angle + row.theta_offset
+        ct, st, ca, sa = math.cos(th), math.sin(th), math.cos(row.alpha), math.sin(row.alpha)
+        t = t @ np.array([[ct, -st * ca, st * sa, row.a * ct], [st, ct * ca, -ct * sa, row.a * st],
+                          [0.0, sa, ca, row.d], [0.0, 0.0, 0.0, 1.0]])
+    result: np.ndarray = t @ np.array([0.0, 0.0, along, 1.0])
+    return result[:3]
+
+
+class SafetyPuck(Puck):
+    main_kind = Kind.SAFETY
+
+    def __init__(self, ctx: BusContext, cfg: SafetyConfig, pendant: PendantConfig,
+                 on_mode: Callable[[SafetyMode, str], None], *, monitor_vers: int) -> None:
+        # the safety board boots straight into its main firmware: libbarrett builds the
+        # SafetyModule before waking anything (reference §4.4 step 2)
+        super().__init__(10, ctx, safety_defaults(), main_vers=cfg.vers, monitor_vers=monitor_vers,
+                         wake_time_s=0.0, starts_in_monitor=False)
+        self.cfg = cfg
+        self.pendant_mode = pendant.mode
+        self.pendant = pendant
+        self.on_mode = on_mode
+        self.mode = SafetyMode.ESTOP
+        self.levels = {f: Level.SAFE for f in ("velocity", "torque", "voltage", "heartbeat", "other")}
+        self.reason = "power-up"
+        self._button = Button.NONE
+        self._button_until = -math.inf
+        self._last_position = -math.inf
+        self._hb_armed = False
+        self._p2jp = transmission("wam7w").p2jp[:4, :4]
+        self._counts: dict[int, int] = {}
+        self._prev: tuple[float, np.ndarray] | None = None
+        self._overspeed_since: float | None = None
+        self.speed = 0.0
+        self.transitions: list[tuple[float, str, str]] = []
+
+    # --- modes -----------------------------------------------------------------------------
+    def power_up(self) -> None:
+        if self.pendant_mode == "auto":
+            self.ctx.call_later(self.pendant.idle_delay_s, lambda: self._auto("idle", SafetyMode.ESTOP))
+
+    def _auto(self, button: str, expect: SafetyMode) -> None:
+        if self.pendant_mode == "auto" and self.mode == expect:
+            self.press(button)
+
+    def press(self, button: str) -> bool:
+        """A pendant button: ``estop``, ``idle`` (Shift-Idle) or ``activate`` (Shift-Activate).
+
+        Returns whether the mode changed. Raises ``KeyError`` for an unknown button name.
+        """
+        b = BUTTONS[button]
+        self._button, self._button_until = b, self.ctx.now() + self.pendant.button_hold_s
+        if b == Button.ESTOP:
+            return self._set_mode(SafetyMode.ESTOP, "pendant E-stop")
+        if b == Button.IDLE and self.mode != SafetyMode.IDLE:
+            return self._set_mode(SafetyMode.IDLE, "Shift-Idle")
+        if b == Button.ACTIVATE and self.mode == SafetyMode.IDLE:
+            return self._set_mode(SafetyMode.ACTIVE, "Shift-Activate")
+        return False
+
+    def _set_mode(self, new: SafetyMode, reason: str) -> bool:
+        if new == self.mode:
+            return False
+        old, self.mode, self.reason = self.mode, new, reason
+        self.transitions.append((self.ctx.now(), new.name, reason))
+        if new == SafetyMode.ACTIVE:
+            self.levels = dict.fromkeys(self.levels, Level.SAFE)
+            self._last_position = self.ctx.now()
+            self._arm_heartbeat(self.cfg.heartbeat_timeout_s)
+        self.on_mode(new, f"{old.name}→{new.name}: {reason}")
+        return True
+
+    def _fault(self, field: str, reason: str) -> None:
+        self.levels[field] = Level.FAULT
+        if self.mode == SafetyMode.ACTIVE:
+            self._set_mode(SafetyMode.IDLE, reason)
+
+    # --- heartbeat --------------------------------------------------------------------------
+    def _arm_heartbeat(self, delay: float) -> None:
+        if not self._hb_armed:
+            self._hb_armed = True
+            self.ctx.call_later(delay, self._check_heartbeat)
+
+    def _check_heartbeat(self) -> None:
+        self._hb_armed = False
+        if self.mode != SafetyMode.ACTIVE:
+            return
+        silent_for = self.ctx.now() - self._last_position
+        if silent_for >= self.cfg.heartbeat_timeout_s - 1e-9:
+            self._fault("heartbeat", f"heartbeat: no position traffic for {silent_for * 1e3:.1f} ms")
+        else:
+            self._arm_heartbeat(self.cfg.heartbeat_timeout_s - silent_for)
+
+    # --- host requests ----------------------------------------------------------------------
+    def read(self, name: str) -> int:
+        if name == "MODE":
+            return int(self.mode)
+        if name == "PEN":
+            return encode_pen(self.pen())
+        return super().read(name)
+
+    def write(self, name: str, value: int) -> bool:
+        if name == "MODE":
+            if value in (0, 1, 2) and value < self.mode:
+                self._set_mode(SafetyMode(value), "host SET MODE")
+            return True  # refused transitions are ignored, not stored
+        if name == "ZERO":
+            self.store["ZERO"] = value
+            if value == 1 and self.mode == SafetyMode.IDLE:
+                self.ctx.call_later(self.pendant.activate_delay_s,
+                                    lambda: self._auto("activate", SafetyMode.IDLE))
+            return True
+        return False
+
+    def pen(self) -> PendantState:
+        if self.mode == SafetyMode.ESTOP:
+            ch = "E"
+        elif self.levels["heartbeat"] == Level.FAULT:
+            ch = "H"
+        elif Level.FAULT in (self.levels["torque"], self.levels["velocity"]):
+            ch = "L"
+        else:
+            ch = "0"
+        button = self._button if self.ctx.now() < self._button_until else Button.NONE
+        return PendantState(**self.levels, display=SEVEN_SEGMENT[ch],
+                            idle_light=self.mode == SafetyMode.IDLE,
+                            activate_light=self.mode == SafetyMode.ACTIVE, button=button)
+
+    # --- overheard traffic -----------------------------------------------------------------
+    def on_torques(self, cmd: TorqueCommand) -> None:
+        if self.mode != SafetyMode.ACTIVE:
+            return
+        peak = max(abs(s) for s in cmd.slots)
+        tl1, tl2 = self.store["TL1"], self.store["TL2"]
+        if tl2 > 0 and peak > tl2:
+            self._fault("torque", f"torque {peak} > TL2 {tl2}")
+        elif self.levels["torque"] != Level.FAULT:
+            self.levels["torque"] = Level.WARNING if 0 < tl1 < peak else Level.SAFE
+
+    def overhear(self, frame: CanFrame) -> None:
+        if frame.can_id & 0x1F != 3:
+            return
+        now = self.ctx.now()
+        self._last_position = now
+        reply = parse_position(frame)
+        if not 1 <= reply.sender <= 4:
+            return
+        prev = self._counts.get(reply.sender)
+        # unwrap the 22-bit counter so a wrap is not a jump
+        self._counts[reply.sender] = reply.position if prev is None else \
+            prev + ((reply.position - prev + (1 << 21)) % (1 << 22) - (1 << 21))
+        if reply.sender == 4 and len(self._counts) == 4:
+            self._sample(now)
+
+    def _sample(self, now: float) -> None:
+        q = self._p2jp @ np.array([self._counts[i] for i in (1, 2, 3, 4)], dtype=np.float64)
+        p = elbow_point(q, self.cfg.elbow_point_m)
+        prev, self._prev = self._prev, (now, p)
+        if prev is None or now - prev[0] < 1e-4:
+            return
+        self.speed = float(np.linalg.norm(p - prev[1]) / (now - prev[0]))
+        if self.store["ZERO"] != 1 or self.mode == SafetyMode.ESTOP:
+            return
+        if self.store["IFAULT"] > 0:
+            self.store["IFAULT"] = self.store["IFAULT"] - 1
+            return
+        self._check_velocity(now, self.speed * 4096)
+
+    def _check_velocity(self, now: float, q412: float) -> None:
+        vl1, vl2 = self.store["VL1"], self.store["VL2"]
+        if vl2 > 0 and q412 > vl2:
+            self._fault("velocity", f"velocity {q412 / 4096:.3f} m/s > VL2")
+            if self._overspeed_since is None:
+                self._overspeed_since = now
+                self.ctx.call_later(self.cfg.velocity_estop_s, self._check_overspeed)
+            return
+        self._overspeed_since = None
+        if self.levels["velocity"] != Level.FAULT:
+            self.levels["velocity"] = Level.WARNING if 0 < vl1 < q412 else Level.SAFE
+
+    def _check_overspeed(self) -> None:
+        since = self._overspeed_since
+        if since is not None and self.ctx.now() - since >= self.cfg.velocity_estop_s - 1e-9:
+            self._set_mode(SafetyMode.ESTOP, "velocity still above VL2")
+
+    def state(self) -> dict[str, object]:
+        s = super().state()
+        s.update(mode=self.mode.name, reason=self.reason, pendant=self.pendant_mode,
+                 pen=str(self.pen()), zero=self.store["ZERO"], speed_m_s=round(self.speed, 4))
+        return s
