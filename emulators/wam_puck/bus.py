@@ -108,6 +108,7 @@ class WamBusEmulator:
         self._side_tasks: set[asyncio.Task[None]] = set()
         self._stopped = asyncio.Event()
         self._bus_off_reported = False
+        self._dirty = True
         self.devices: dict[int, Puck] = {}
         self._build(wrench)
 
@@ -147,7 +148,7 @@ class WamBusEmulator:
             self._handles.discard(holder[0])
             self.advance(self.now())
             fn()
-            self._apply_torques()
+            self._torques_changed()
 
         handle = loop.call_later(max(0.0, delay), fire)
         holder.append(handle)
@@ -172,26 +173,47 @@ class WamBusEmulator:
             self._velocities = self.transmission.j2pp @ self.plant.joint_velocities()
             self._cache_t = t
 
+    def _torques_changed(self) -> None:
+        """A puck's torque output may have changed: applied at the next physics step when we
+        own the plant, at once for an external one."""
+        if self.own_plant:
+            self._dirty = True
+        else:
+            self._apply_torques()
+
     def _apply_torques(self) -> None:
+        self._dirty = False
         tau_m = np.array([m.motor_torque() for m in self.motors])
         self.plant.set_joint_torques(self.transmission.j2mp.T @ tau_m)
 
     def advance(self, now: float) -> None:
-        """Bring the owned plant to ``now`` (sub-steps of ``physics_dt_s``, torques per step)."""
+        """Bring the owned plant up to ``now`` on a fixed grid of ``physics_dt_s`` steps.
+
+        The plant lags real time by less than one step (the sensors sample it at the last
+        grid point), which keeps the integration independent of how frames fall in time.
+        """
         if not self.own_plant:
             self._t_phys = now
             self._cache_t = math.nan
             return
         step = self._step
         assert step is not None
-        dt_max = self.cfg.physics_dt_s
-        while now - self._t_phys > 1e-12:
-            dt = min(dt_max, now - self._t_phys)
+        dt = self.cfg.physics_dt_s
+        n = math.floor((now - self._t_phys) / dt + 1e-9)
+        if n <= 0:
+            return
+        # torques depend on the state only when a puck brakes or servos; otherwise they are
+        # constant between bus events and are set once
+        varying = any(m.state_dependent for m in self.motors)
+        if not varying and self._dirty:
             self._apply_torques()
+        for _ in range(n):
+            if varying:
+                self._apply_torques()
+                for m in self.motors:
+                    m.step(dt)
             step(dt)
-            for m in self.motors:
-                m.step(dt)
-            self._t_phys += dt
+        self._t_phys += n * dt
         self._cache_t = math.nan
 
     # --- running -----------------------------------------------------------------------------
@@ -201,7 +223,7 @@ class WamBusEmulator:
         for spec in self.cfg.faults:
             self.inject(spec, t0=self._t0)
         self.safety.power_up()
-        self._apply_torques()
+        self._torques_changed()
         self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
                        asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
         try:
@@ -315,7 +337,7 @@ class WamBusEmulator:
             for d in self._targets(req.dest, req.group):
                 replies += d.on_get(req.prop_id)
             self._send_replies(replies, now)
-        self._apply_torques()
+        self._torques_changed()
 
     def _send_replies(self, replies: list[CanFrame], now: float) -> None:
         ready: list[tuple[float, CanFrame]] = []
@@ -361,7 +383,7 @@ class WamBusEmulator:
                 except ProtocolError:
                     self.stats["bad_frames"] += 1
         if is_set:
-            self._apply_torques()
+            self._torques_changed()
 
     # --- safety effects -------------------------------------------------------------------
     def _safety_changed(self, mode: SafetyMode, reason: str) -> None:
@@ -377,7 +399,7 @@ class WamBusEmulator:
         self._overhear(frame)
         for due, f in self.wire.schedule([(now + self.wire.latency, frame)]):
             self._queue(due if self.cfg.timing.enabled else now, f)
-        self._apply_torques()
+        self._torques_changed()
 
     def _report_bus_off(self) -> None:
         if not self._bus_off_reported and self.on_bus_off is not None:
@@ -394,7 +416,7 @@ class WamBusEmulator:
                               expected="estop, idle, activate")
         self.advance(self.now())
         changed = self.safety.press(button)
-        self._apply_torques()
+        self._torques_changed()
         return changed
 
     def set_pendant(self, mode: str) -> None:

@@ -182,6 +182,13 @@ class MotorPuck(Puck):
         move = self.profile_v * dt * 1000.0
         self.target = end if abs(move) >= abs(dist) and want == 0.0 else self.target + move
 
+    @property
+    def state_dependent(self) -> bool:
+        """Whether :meth:`motor_torque` changes with the plant's state (braking or servoing)."""
+        if self.stat != Stat.READY or self.waking or self.mode == MotorMode.TORQUE:
+            return False
+        return self.mode not in (MotorMode.IDLE, MotorMode.DUTY) or self.brake > 0
+
     def motor_torque(self) -> float:
         """Motor torque this puck applies now, N·m (0 in monitor, braking in IDLE)."""
         if self.stat != Stat.READY or self.waking:
