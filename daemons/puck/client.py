@@ -37,10 +37,13 @@ PositionHook = Callable[[PositionReply, float], bool]
 class PuckClient:
     """GET/SET over ``link``; ``tables[node]`` names properties (Unknown table until set)."""
 
-    def __init__(self, link: CanLink, clock: Clock, *, reply_timeout: float = 1.0) -> None:
+    def __init__(self, link: CanLink, clock: Clock, *, reply_timeout: float = 1.0, retries: int = 0) -> None:
         self.link = link
         self.clock = clock
         self.reply_timeout = reply_timeout
+        #: a blocking GET that times out is sent again this many times (a lost request)
+        self.retries = retries
+        self.retried = 0
         self.tables: dict[int, PropertyTable] = {}
         self.on_position: PositionHook | None = None
         self.stale = 0
@@ -139,16 +142,26 @@ class PuckClient:
             raise
         return fut
 
-    async def get(self, node: int, prop: str | int, timeout: float | None = None) -> int:
-        """Blocking GET; raises :class:`LinkTimeout` after ``timeout`` (default reply_timeout)."""
-        fut = await self.request(node, prop)
-        return await self._await(fut, self._waiters, (node, self.prop_id(node, prop)),
-                                 timeout, f"puck {node}: no reply to GET {prop}")
+    async def get(self, node: int, prop: str | int, timeout: float | None = None,
+                  retries: int | None = None) -> int:
+        """Blocking GET, sent again up to ``retries`` times (default :attr:`retries`) on a
+        timeout of ``timeout`` s each (default reply_timeout); then :class:`LinkTimeout`."""
+        attempts = 1 + (self.retries if retries is None else retries)
+        for attempt in range(attempts):
+            fut = await self.request(node, prop)
+            try:
+                return await self._await(fut, self._waiters, (node, self.prop_id(node, prop)),
+                                         timeout, f"puck {node}: no reply to GET {prop}")
+            except LinkTimeout:
+                if attempt == attempts - 1:
+                    raise
+                self.retried += 1
+        raise AssertionError("unreachable")  # pragma: no cover
 
     async def try_get(self, node: int, prop: str | int, timeout: float) -> int | None:
-        """GET with a short window; ``None`` if nothing arrived (e.g. enumeration probes)."""
+        """One GET with a short window; ``None`` if nothing arrived (e.g. enumeration probes)."""
         try:
-            return await self.get(node, prop, timeout)
+            return await self.get(node, prop, timeout, retries=0)
         except LinkTimeout:
             return None
 

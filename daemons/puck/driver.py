@@ -87,7 +87,8 @@ class PuckDriver:
     def __init__(self, link: CanLink, clock: Clock, config: DriverConfig | None = None) -> None:
         self.cfg = config or DriverConfig()
         self.clock = clock
-        self.client = PuckClient(link, clock, reply_timeout=self.cfg.reply_timeout_s)
+        self.client = PuckClient(link, clock, reply_timeout=self.cfg.reply_timeout_s,
+                                 retries=self.cfg.retries)
         self.client.on_position = self._collect
         self.pucks: dict[int, PuckInfo] = {}
         self.transmission: Transmission = transmission(self.cfg.arm)
@@ -277,13 +278,20 @@ class PuckDriver:
                     break
             else:
                 raise DeviceError(c, f"puck {n} did not take P = {c}", device=f"puck{n}")
-        await self.client.set(SAFETY_ID, "ZERO", 1)
+        await self._set_zero()
         self.book.define(target)  # no jump check against the old definition
         self._event(f"position defined at {list(q)}")
 
     async def _arm_safety(self) -> None:
         await self.client.set(SAFETY_ID, "IFAULT", self.cfg.ifault)
-        await self.client.set(SAFETY_ID, "ZERO", 1)
+        await self._set_zero()
+
+    async def _set_zero(self) -> None:
+        for _ in range(max(1, self.cfg.retries)):
+            await self.client.set(SAFETY_ID, "ZERO", 1)
+            if await self.client.get(SAFETY_ID, "ZERO") == 1:
+                return
+        raise DeviceError(0, "the safety puck does not take ZERO = 1", device="safety")
 
     # --- the control cycle -----------------------------------------------------------------
     def _collect(self, reply: PositionReply, t: float) -> bool:

@@ -302,7 +302,8 @@ class WamBusEmulator:
             self.stats["bus_off_lost"] += 1
             self._report_bus_off()
             return
-        if self.faults.take("tx_loss", 0, -1, now) is not None:
+        directed_to = 0 if frame.can_id & (GROUP_FLAG | FROM_MASK) else frame.can_id
+        if self.faults.take("tx_loss", directed_to, frame.data[0] & 0x7F if frame.data else -1, now):
             self.stats["tx_lost"] += 1
             return
         self.advance(now)
@@ -443,6 +444,10 @@ class WamBusEmulator:
                 m.reboot_to_monitor()
                 if spec.value == 1:
                     m.lose_position()
+
+    def task_errors(self) -> list[BaseException]:
+        """Exceptions that ended the emulator's tasks (a crash; should always be empty)."""
+        return [e for t in self._tasks if t.done() and not t.cancelled() and (e := t.exception()) is not None]
 
     def clear_faults(self, kind: str | None = None) -> int:
         return self.faults.clear(kind)

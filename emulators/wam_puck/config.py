@@ -56,6 +56,7 @@ class FaultConfig:
       ``value`` = 1 also loses its position counter (P = 0 at the current angle);
     * ``wrong_vers`` -- the puck reports VERS = ``value`` in main firmware;
     * ``tx_loss`` -- host-transmitted frames silently vanish (nobody on the bus sees them);
+      ``puck`` selects directed frames to that node, ``prop`` frames of that property;
     * ``bus_off`` -- the bus is dead: no host frame arrives and nothing is sent; served
       buses also send a bus-off error frame to socketcand clients.
     """
