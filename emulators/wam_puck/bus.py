@@ -213,8 +213,8 @@ class WamBusEmulator:
                 for m in self.motors:
                     m.step(dt)
             step(dt)
-        self._t_phys += n * dt
-        self._cache_t = math.nan
+            self._t_phys += dt
+            self._cache_t = math.nan  # the servos read the new state in the next step
 
     # --- running -----------------------------------------------------------------------------
     async def run(self) -> None:
@@ -330,13 +330,15 @@ class WamBusEmulator:
                 d.on_torques(req)
         elif isinstance(req, SetRequest):
             for d in self._targets(req.dest, req.group):
-                d.on_set(req.prop_id, req.value)
+                if not req.group or d.obeys_groups:
+                    d.on_set(req.prop_id, req.value)
         else:
             if req.group and req.dest == 4 and req.prop_id == 48:
                 self.wire.cycle_start(now)
             replies: list[CanFrame] = []
             for d in self._targets(req.dest, req.group):
-                replies += d.on_get(req.prop_id)
+                if not req.group or d.obeys_groups:
+                    replies += d.on_get(req.prop_id)
             self._send_replies(replies, now)
         self._torques_changed()
 
@@ -377,7 +379,7 @@ class WamBusEmulator:
         for d in self.devices.values():
             if d.node != sender and group in d.groups:
                 try:
-                    if is_set:
+                    if is_set and d.obeys_groups:
                         d.on_set(frame.data[0] & 0x7F, int.from_bytes(frame.data[2:], "little", signed=True))
                     else:
                         d.overhear(frame)

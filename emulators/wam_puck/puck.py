@@ -47,6 +47,9 @@ class Puck:
     """Base class: a property store behind the monitor and main-firmware tables."""
 
     main_kind: Kind = Kind.MOTOR
+    #: whether GETs and SETs sent to one of its groups are answered/obeyed (the safety puck
+    #: only *listens* to its groups: reference §7.3)
+    obeys_groups: bool = True
 
     def __init__(self, node: int, ctx: BusContext, defaults: Mapping[str, int], *, main_vers: int,
                  monitor_vers: int, wake_time_s: float, starts_in_monitor: bool = True) -> None:

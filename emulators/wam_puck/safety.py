@@ -1,7 +1,8 @@
 """The emulated safety puck (node 10): modes, pendant, TL/VL limits, heartbeat, PEN.
 
 It listens to groups 1 and 2 (packed torques: TL1/TL2) and 3 (position replies: heartbeat
-and the elbow-point velocity for VL1/VL2) and never answers them (reference §1.4, §4.6).
+and the elbow-point velocity for VL1/VL2) and never answers them (reference §1.4, §4.6, §7.3):
+GETs and SETs sent to a group are ignored; only directed ones are served.
 
 * MODE: ESTOP (power-up) / IDLE / ACTIVE. The pendant moves it (E-stop, Shift-Idle,
   Shift-Activate); a host SET MODE is obeyed only towards safety (ACTIVE→IDLE, any→ESTOP):
@@ -53,6 +54,7 @@ def elbow_point(q: np.ndarray, along: float) -> np.ndarray:
 
 class SafetyPuck(Puck):
     main_kind = Kind.SAFETY
+    obeys_groups = False
 
     def __init__(self, ctx: BusContext, cfg: SafetyConfig, pendant: PendantConfig,
                  on_mode: Callable[[SafetyMode, str], None], *, monitor_vers: int) -> None:

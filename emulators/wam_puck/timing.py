@@ -2,7 +2,7 @@
 
 Each frame occupies the wire for ``frame_bits(frame, stuffing=True) / bit_rate`` seconds
 (47 + 8·DLC bits incl. interframe space, plus up to one stuff bit per 4 of the 34 + 8·DLC
-stuffable bits: 85 µs for a 3-byte position reply, 125 µs for packed torques). A reply is
+stuffable bits: 65 µs for a GET, 85 µs for a 3-byte position reply, 135 µs for packed torques). A reply is
 ready ``reply_latency_s`` after the request has been received (the WAM manual's 75 µs);
 replies ready together go out in arbitration order (lowest id first), one after another.
 
