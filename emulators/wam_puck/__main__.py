@@ -132,8 +132,10 @@ def _control_address(url: str) -> tuple[str, int]:
     return parts.hostname, parts.port
 
 
-async def run(cfg: EmulatorConfig, *, stop: asyncio.Event | None = None, out: TextIO = sys.stdout) -> None:
-    """Serve ``cfg`` until ``stop`` is set (or SIGINT/SIGTERM in :func:`main`)."""
+async def run(cfg: EmulatorConfig, *, stop: asyncio.Event | None = None, out: TextIO = sys.stdout,
+              ready: asyncio.Future[str] | None = None) -> None:
+    """Serve ``cfg`` until ``stop`` is set (or SIGINT/SIGTERM in :func:`main`); the ready line
+    goes to ``out`` and, for in-process callers, into the ``ready`` future."""
     stop = stop or asyncio.Event()
     clock = RealClock(spin_s=0.0003)
     log = _Log(cfg.log) if cfg.log else None
@@ -157,11 +159,13 @@ async def run(cfg: EmulatorConfig, *, stop: asyncio.Event | None = None, out: Te
             control = ControlServer(emulators, host, port)
             await control.start()
         tasks = [asyncio.create_task(e.run(), name=f"emu-{e.cfg.name}") for e in emulators]
-        ready = ["wam_puck ready", f"serve={urls[0]}"]
-        ready += [f"bus.{bus.name}={url}" for bus, url in zip(cfg.buses, urls, strict=True)]
+        words = ["wam_puck ready", f"serve={urls[0]}"]
+        words += [f"bus.{bus.name}={url}" for bus, url in zip(cfg.buses, urls, strict=True)]
         if control is not None:
-            ready.append(f"control={control.url}")
-        print(" ".join(ready), file=out, flush=True)
+            words.append(f"control={control.url}")
+        print(" ".join(words), file=out, flush=True)
+        if ready is not None:
+            ready.set_result(" ".join(words))
         await stop.wait()
         for e in emulators:
             e.stop()
