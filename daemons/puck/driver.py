@@ -338,6 +338,8 @@ class PuckDriver:
         active = self.safety_mode == SafetyMode.ACTIVE
         self._pt = self.transmission.puck_torques(tau) if active else np.zeros(7)
         self.book.update(got, latency, self._pt.tolist())
+        st, cl = self.stats, self.client
+        st.stale, st.bad_frames, st.broadcasts = cl.stale, cl.bad_frames, cl.broadcasts
         for frame in make_wam_torques(list(self._pt)):
             await self.client.send(frame)
         polls = self.cfg.safety_poll_cycles
@@ -357,7 +359,7 @@ class PuckDriver:
                 try:
                     self._mode(f.result())
                 except DeviceError:
-                    self.stats.bad_frames += 1
+                    self.client.bad_frames += 1
 
         fut.add_done_callback(done)
 

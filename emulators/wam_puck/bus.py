@@ -353,19 +353,22 @@ class WamBusEmulator:
                 continue
             t = now + self.wire.latency
             delay = self.faults.take("delay", node, prop, now)
-            if delay is not None:
-                self.stats["delayed"] += 1
-                t += delay.value
             bad = self.faults.take("corrupt", node, prop, now)
             if bad is not None and bad.byte < len(frame.data):
                 data = bytearray(frame.data)
                 data[bad.byte] ^= bad.xor
                 frame = CanFrame(frame.can_id, bytes(data))
                 self.stats["corrupted"] += 1
-            ready.append((t, frame))
-            if self.faults.take("duplicate", node, prop, now) is not None:
-                self.stats["duplicated"] += 1
-                ready.append((t, frame))
+            copies = 2 if self.faults.take("duplicate", node, prop, now) is not None else 1
+            self.stats["duplicated"] += copies - 1
+            for _ in range(copies):
+                if delay is not None:
+                    # a delayed reply leaves the arbitration of its batch: it is queued for
+                    # its own later time and does not hold the modelled wire meanwhile
+                    self.stats["delayed"] += 1
+                    self._queue(t + delay.value + self.wire.duration(frame), frame)
+                else:
+                    ready.append((t, frame))
         for due, frame in self.wire.schedule(ready):
             self.stats["replies"] += 1
             self._queue(due if self.cfg.timing.enabled else now, frame)
