@@ -1,0 +1,114 @@
+"""``summary.json`` of a run, and the thesis's claims checked against it.
+
+Per-axis figures come from the left arm, as the thesis's do ("only readings from the left
+robotic system will be used", 4.2.1), over the cooperative part of the task (trajectory and
+hold); the contact and internal forces come from the plant's ground truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from daemons.scenario import AXES6, Scenario
+from daemons.states import COOPERATIVE_STATES
+from daemons.telemetry import Arrays
+
+LEFT, RIGHT, TRUTH = "/left/cycle", "/right/cycle", "/cell/truth"
+PER_AXIS = ("peak_stiffness_force", "max_tracking_error", "final_error", "min_stiffness")
+#: relative slack on "within Fmax": (2.27) never reaches Fmax; this only absorbs rounding
+FMAX_SLACK = 1e-6
+
+
+def cooperative(arm: Arrays) -> npt.NDArray[np.bool_]:
+    """Mask of the cycles in which the object follows the cooperative trajectory."""
+    return np.isin(arm["state"].astype(int), [int(s) for s in COOPERATIVE_STATES])
+
+
+def _axis_values(arm: Arrays, mask: npt.NDArray[np.bool_], i: int) -> dict[str, float]:
+    e = arm["e"][mask, i]
+    return {
+        "peak_stiffness_force": float(np.max(np.abs(arm["f_stiff"][mask, i]))),
+        "max_tracking_error": float(np.max(np.abs(e))),
+        "final_error": float(e[-1]),
+        "min_stiffness": float(np.min(arm["stiffness"][mask, i])),
+    }
+
+
+def summarize(data: Mapping[str, Arrays], scenario: Scenario, *, completed: bool,
+              duration_s: float, loops: Mapping[str, Mapping[str, float | int]],
+              reason: str = "") -> dict[str, Any]:
+    """The summary of one run from its telemetry (see :func:`daemons.telemetry.read`)."""
+    left = data[LEFT]
+    mask = cooperative(left)
+    out: dict[str, Any] = {
+        "scenario": scenario.name, "law": scenario.gains.law, "thesis": scenario.thesis,
+        "completed": bool(completed), "reason": reason, "duration_s": float(duration_s),
+        "cycles": int(left["k"].size),
+        "missed_cycles": int(sum(int(v.get("missed", 0)) for v in loops.values())),
+        "peak_contact_force_N": 0.0, "max_internal_force_N": 0.0,
+    }
+    truth = data.get(TRUTH)
+    if truth is not None and truth["t"].size:
+        out["peak_contact_force_N"] = float(np.max(truth["contact_force"]))
+        out["max_internal_force_N"] = float(np.max(truth["internal_force"]))
+        out["max_env_displacement_m"] = float(np.max(np.linalg.norm(truth["env_displacement"], axis=1)))
+    for key in PER_AXIS:
+        out[key] = {a: None for a in AXES6}
+    if mask.any():
+        for name in scenario.axes:
+            vals = _axis_values(left, mask, AXES6.index(name))
+            for key in PER_AXIS:
+                out[key][name] = vals[key]
+    out["loop"] = {arm: dict(v) for arm, v in loops.items()}
+    return out
+
+
+@dataclass(frozen=True)
+class Check:
+    """One claim of the thesis and whether this run bears it out."""
+
+    claim: str
+    ok: bool
+    detail: str
+
+
+def check(summary: Mapping[str, Any], scenario: Scenario,
+          others: Mapping[str, Mapping[str, Any]] | None = None) -> list[Check]:
+    """Evaluate ``scenario.checks`` on ``summary``; ``others`` are summaries of other runs by
+    scenario name (for "presses harder than")."""
+    c, out = scenario.checks, []
+    if c.completes:
+        out.append(Check("the task completes", bool(summary["completed"]),
+                         summary.get("reason") or "completed"))
+    if c.stiffness_within_f_max:
+        fmax = scenario.gains.f_max
+        assert fmax is not None
+        bad = [f"{a} {summary['peak_stiffness_force'][a]:.3g} > {fmax[i]:g}"
+               for i, a in enumerate(scenario.axes)
+               if summary["peak_stiffness_force"][a] is None
+               or summary["peak_stiffness_force"][a] > fmax[i] * (1 + FMAX_SLACK)]
+        out.append(Check("stiffness force within Fmax on every axis", not bad,
+                         "; ".join(bad) or "all within"))
+    if c.max_tracking_error_m is not None:
+        worst = max(summary["max_tracking_error"][a] or math.inf
+                    for a in scenario.axes if a in ("x", "y", "z"))
+        out.append(Check(f"tracking error < {c.max_tracking_error_m * 1e3:g} mm",
+                         worst < c.max_tracking_error_m, f"max {worst * 1e3:.3f} mm"))
+    if c.harder_than is not None:
+        other = (others or {}).get(c.harder_than)
+        if other is None:
+            out.append(Check(f"presses harder than {c.harder_than}", False, "no such run to compare"))
+        else:
+            mine, theirs = summary["peak_contact_force_N"], other["peak_contact_force_N"]
+            ratio = mine / theirs if theirs > 0 else math.inf
+            out.append(Check(
+                f"presses the environment >= {c.contact_ratio_min:g}x harder than {c.harder_than}",
+                ratio >= c.contact_ratio_min,
+                f"peak contact {mine:.1f} N vs {theirs:.1f} N (x{ratio:.2f})"))
+    return out
