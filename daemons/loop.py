@@ -135,6 +135,7 @@ class PeriodicLoop:
         self.cycles = 0
         self.missed = 0
         self.overruns = 0
+        self.last_compute = 0.0  #: compute time of the last finished cycle, s
         self._period = Running()
         self._compute = Running()
         self._late = Running()
@@ -169,6 +170,7 @@ class PeriodicLoop:
             yield Tick(k, t0 + k * T, wake)
             end = clock.now()
             self.cycles += 1
+            self.last_compute = end - wake
             self._compute.add(end - wake)
             k_next = k + 1
             if end > t0 + (k + 1) * T:  # ran past the next release point: skip it

@@ -1,0 +1,270 @@
+"""The per-arm daemon: one control cycle per release point, the A.3 task around it.
+
+:class:`ArmDaemon` composes the ports of ``daemons.arm.ports`` -- pucks, rail, ring, estimator,
+control law -- on a :class:`~wamcell.clock.Clock`. One cycle (ARCHITECTURE "One control cycle"):
+
+1. ``GET P`` to group 4 and, at the same time, the rail's ``TPX`` with the last ``PA`` (A.1.2:
+   both commands in one instance, so the target sent is the previous cycle's);
+2. the estimator turns positions into q, q̇ (Kalman, B.2);
+3. this arm's record goes to the ring, the peer's is read (age = staleness);
+4. the task machine (``daemons.arm.task``) moves on; the desired object pose follows from it;
+5. the control law gives joint torques and the rail force; (3.5) turns the force into the
+   next rail target;
+6. packed torques go out; a telemetry record is written; the watchdog is kicked.
+
+Faults (any ``WamcellError`` from a part, or a non-finite command) take the arm safe: the rail
+stops, the arm holds on gravity compensation for ``ramp_s`` if its bus still works, then the
+pucks go idle; the reason is logged and returned. SIGTERM asks for the graceful stop (ramp to
+a safe hold, then idle); SIGHUP reloads the impedance gains after validating them.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from daemons.arm import task
+from daemons.arm.ports import Law, LawInput, LawOutput, PeerRecord, PeerView, Pucks, Rail, Ring, Vector
+from daemons.arm.trajectory import DesiredPose, desired_pose
+from daemons.loop import PeriodicLoop, Tick
+from daemons.scenario import Gains, Scenario
+from daemons.states import State
+from daemons.systemd import Notifier
+from daemons.telemetry import ARM_CYCLE, TelemetryWriter
+from wamcell.clock import Clock
+from wamcell.errors import ControlError, WamcellError
+
+#: the leader raises the trigger this many periods ahead, so the peer sees it in time (A.3)
+TRIGGER_LEAD_CYCLES = 10
+
+
+class Estimator:
+    """Positions → (q, q̇) for the 8 axes; the default differentiates (replaced by the Kalman
+    filter of B.2 where the controller provides it)."""
+
+    def __init__(self) -> None:
+        self._last: tuple[float, Vector] | None = None
+
+    def update(self, t: float, q: Vector) -> tuple[Vector, Vector]:
+        if self._last is None or t <= self._last[0]:
+            qd = np.zeros_like(q)
+        else:
+            qd = (q - self._last[1]) / (t - self._last[0])
+        self._last = (t, q.copy())
+        return q, qd
+
+
+@dataclass(frozen=True)
+class Result:
+    side: str
+    state: State
+    reason: str
+    completed: bool     #: the task ran through HOLD to its graceful stop
+    cycles: int
+    loop: dict[str, float | int]
+
+
+class ArmDaemon:
+    """One arm's controller; build it with its parts, then ``await run()``."""
+
+    def __init__(self, scenario: Scenario, side: str, *, clock: Clock, pucks: Pucks, rail: Rail,
+                 ring: Ring, law: Law, leader: bool, estimator: Estimator | None = None,
+                 telemetry: TelemetryWriter | None = None, notifier: Notifier | None = None,
+                 log: logging.Logger | None = None) -> None:
+        self.scenario, self.side, self.clock = scenario, side, clock
+        self.pucks, self.rail, self.ring, self.law = pucks, rail, ring, law
+        self.leader = leader
+        self.estimator = estimator or Estimator()
+        self.telemetry = telemetry
+        self.notifier = notifier or Notifier({})
+        self.log = log or logging.getLogger(f"wamcell.arm.{side}")
+        self.gains: Gains = scenario.gains
+        self.loop = PeriodicLoop(clock, scenario.period_s)
+        self.status = task.start(0.0)
+        self._stop = False
+        self._reload: Callable[[], Gains] | None = None
+        self._trigger_at: float | None = None
+        self._rail_target = scenario.rail.initial_m
+        self._last_desired: DesiredPose | None = None
+        self._home_object: Vector | None = None
+        self.topic = f"/{side}/cycle"
+        if telemetry is not None:
+            telemetry.channel(self.topic, ARM_CYCLE)
+
+    # -- signals (wired by __main__ with loop.add_signal_handler)
+    def request_stop(self) -> None:
+        """SIGTERM: ramp to a safe hold, then idle."""
+        self._stop = True
+
+    def request_reload(self, load_gains: Callable[[], Gains]) -> None:
+        """SIGHUP: ``load_gains`` is called at the next cycle; invalid gains are refused."""
+        self._reload = load_gains
+
+    def _apply_reload(self) -> None:
+        load, self._reload = self._reload, None
+        if load is None:
+            return
+        try:
+            gains = load()
+        except WamcellError as e:
+            self.log.warning("gains not reloaded, keeping the old ones: %s", e)
+            return
+        if len(gains.kv) != len(self.gains.kv):
+            self.log.warning("gains not reloaded: %d axes, expected %d", len(gains.kv), len(self.gains.kv))
+            return
+        self.gains = gains
+        self.log.info("gains reloaded: law=%s K0=%s", gains.law, [round(k, 3) for k in gains.k0])
+
+    # -- the run
+    async def run(self) -> Result:
+        try:
+            self.notifier.status("start-up: pucks")
+            self._set_state(State.STARTUP, "start-up")
+            await self.pucks.start()
+            self._set_state(State.RAIL_HOMING, "rail homing and move to start")
+            self.notifier.status("start-up: rail homing")
+            await self.rail.start()
+        except WamcellError as e:
+            return await self._fault(f"start-up failed: {e}")
+        self.notifier.ready(f"{self.side}: running")
+        self.log.info("%s: start-up done, %s Hz control", self.side, round(self.scenario.rate_hz))
+        # Release points on multiples of the period of the shared clock: both arms' cycles line
+        # up, so a trigger time is reached by both in the same cycle (A.3).
+        period = self.scenario.period_s
+        async for tick in self.loop.ticks(start=math.ceil(self.clock.now() / period) * period):
+            if self.status.state in task.FINAL:
+                break
+            try:
+                await self._cycle(tick)
+            except WamcellError as e:
+                return await self._fault(str(e))
+            self.notifier.watchdog(tick.wake)
+        return await self._finish()
+
+    def _set_state(self, state: State, reason: str, t: float = 0.0) -> None:
+        self.status = task.TaskStatus(state, t, reason)
+
+    async def _cycle(self, tick: Tick) -> None:
+        k, t = tick.k, tick.release
+        if k == 0 or self.status.state in (State.STARTUP, State.RAIL_HOMING):
+            self.status = task.start(t)
+        self._apply_reload()
+        joints = await self.pucks.read_positions()
+        rail_m = await self.rail.exchange(self._rail_target)
+        q, qd = self.estimator.update(t, np.concatenate(([rail_m], joints)))
+        if self._home_object is None:
+            self._home_object = self.law.home_object_pose(q)
+        peer = self.ring.peer()
+        peer_ok = (peer is not None and peer.age_s <= self.scenario.timeline.peer_timeout_s
+                   and peer.record.healthy)
+        self._maybe_trigger(t, peer)
+        trigger = self._trigger_at if self.leader else (peer.record.trigger_at if peer else None)
+        prev = self.status
+        self.status = task.step(prev, task.Observation(t, peer_ok, trigger, self._stop),
+                                self.scenario.timeline, self.scenario.path.duration_s)
+        if self.status.state != prev.state:
+            self._on_transition(prev)
+        out = self._control(t, q, qd, peer)
+        await self.pucks.send_torques(out.tau)
+        self._rail_target = self._rail_position(q[0], out.rail_force)
+        await self.ring.publish(PeerRecord(
+            self.side, k, t, self.status.state, tuple(out.tool.ravel()), tuple(out.x.ravel()),
+            self._trigger_at if self.leader else None))
+        self._record(tick, q, qd, out, rail_m=rail_m, peer_age=peer.age_s if peer else float("inf"))
+
+    def _maybe_trigger(self, t: float, peer: PeerView | None) -> None:
+        """The leader raises the shared trigger once both arms have waited ``settle_s``."""
+        if not self.leader or self._trigger_at is not None or self.status.state != State.WAIT_TRIGGER:
+            return
+        if peer is None or peer.record.state != State.WAIT_TRIGGER:
+            return
+        if self.status.elapsed(t) >= self.scenario.timeline.settle_s:
+            self._trigger_at = t + TRIGGER_LEAD_CYCLES * self.scenario.period_s
+            self.log.info("%s: trigger raised for t=%.3f s", self.side, self._trigger_at)
+
+    def _on_transition(self, prev: task.TaskStatus) -> None:
+        st = self.status
+        level = logging.WARNING if st.state in (State.SAFE_HOLD, State.FAULT) else logging.INFO
+        self.log.log(level, "%s: %s -> %s (%s)", self.side, prev.state.name, st.state.name, st.reason)
+        self.notifier.status(f"{self.side}: {st.state.name.lower()} ({st.reason})")
+
+    def _desired(self, t: float) -> DesiredPose:
+        st = self.status
+        assert self._home_object is not None
+        if st.state in (State.SAFE_HOLD, State.STOPPING) and self._last_desired is not None:
+            return self._last_desired.frozen()
+        d = desired_pose(self.scenario, st, t, self._home_object)
+        self._last_desired = d
+        return d
+
+    def _control(self, t: float, q: Vector, qd: Vector, peer: PeerView | None) -> LawOutput:
+        st = self.status
+        d = self._desired(t)
+        scale = 1.0
+        if st.state == State.STOPPING:
+            scale = max(0.0, 1.0 - st.elapsed(t) / self.scenario.timeline.ramp_s)
+        if st.state in task.FINAL:
+            scale = 0.0
+        coop = st.state in (State.COOPERATIVE, State.HOLD) or (
+            st.state in (State.SAFE_HOLD, State.STOPPING) and st.hold_from in (State.COOPERATIVE, State.HOLD))
+        peer_tool = None
+        if peer is not None and peer.age_s <= self.scenario.timeline.peer_timeout_s:
+            peer_tool = np.array(peer.record.tool).reshape(4, 4)
+        out = self.law.compute(LawInput(t, q, qd, d.pose, d.twist, coop, scale, self.gains, peer_tool))
+        if st.state in task.FINAL:
+            out = LawOutput(np.zeros(7), 0.0, out.tool, out.x, out.telemetry)
+        if not (np.all(np.isfinite(out.tau)) and np.isfinite(out.rail_force)):
+            raise ControlError(f"{self.side}: non-finite command (tau={out.tau}, rail={out.rail_force})")
+        return out
+
+    def _rail_position(self, d: float, force: float) -> float:
+        """(3.5): x = x_des - F/K_RTU, x_des being where the sled is now; clamped to the track."""
+        r = self.scenario.rail
+        return float(np.clip(d - force / r.stiffness, 0.0, r.track_m))
+
+    def _record(self, tick: Tick, q: Vector, qd: Vector, out: LawOutput, *, rail_m: float,
+                peer_age: float) -> None:
+        if self.telemetry is None:
+            return
+        zeros = np.zeros(6)
+        tel = out.telemetry
+        d = self._last_desired
+        self.telemetry.write(self.topic, tick.release, {
+            "t": tick.release, "k": tick.k, "state": int(self.status.state), "q": q, "qd": qd, "tau": out.tau,
+            "rail_force": out.rail_force, "rail_position": rail_m, "rail_target": self._rail_target,
+            "x": tel.get("x6", zeros), "x_des": d.vector if d is not None else zeros,
+            "e": tel.get("e", zeros), "ed": tel.get("ed", zeros),
+            "stiffness": tel.get("stiffness", zeros), "f_stiff": tel.get("f_stiff", zeros),
+            "f_obj": tel.get("f_obj", zeros), "manip": tel.get("manip", zeros),
+            "peer_age": min(peer_age, 1e9), "lateness": tick.lateness,
+            "compute": self.loop.last_compute, "missed": self.loop.missed, "overruns": self.loop.overruns,
+        })
+
+    async def _fault(self, reason: str) -> Result:
+        self.log.error("%s: FAULT: %s -- going safe", self.side, reason)
+        self.notifier.status(f"{self.side}: fault: {reason}")
+        self.status = task.TaskStatus(State.FAULT, self.clock.now(), reason)
+        for action in (self.rail.stop, self.pucks.idle):
+            try:
+                await action()
+            except WamcellError as e:
+                self.log.error("%s: while going safe: %s", self.side, e)
+        return self._result(completed=False)
+
+    async def _finish(self) -> Result:
+        self.notifier.stopping(f"{self.side}: {self.status.reason}")
+        for action in (self.rail.stop, self.pucks.idle):
+            try:
+                await action()
+            except WamcellError as e:
+                self.log.error("%s: while stopping: %s", self.side, e)
+        self.log.info("%s", self.loop.stats().line())
+        return self._result(completed=self.status.hold_from == State.HOLD and self.status.state == State.IDLE)
+
+    def _result(self, *, completed: bool) -> Result:
+        return Result(self.side, self.status.state, self.status.reason, completed,
+                      self.loop.cycles, self.loop.stats().as_dict())
