@@ -248,6 +248,12 @@ class ArmDaemon:
         self.log.error("%s: FAULT: %s -- going safe", self.side, reason)
         self.notifier.status(f"{self.side}: fault: {reason}")
         self.status = task.TaskStatus(State.FAULT, self.clock.now(), reason)
+        try:  # tell the peer at once, so it holds without waiting for staleness
+            eye = tuple(np.eye(4).ravel())
+            await self.ring.publish(PeerRecord(self.side, -1, self.clock.now(), State.FAULT, eye, eye,
+                                               None, healthy=False, reason=reason))
+        except WamcellError as e:
+            self.log.error("%s: could not tell the peer: %s", self.side, e)
         for action in (self.rail.stop, self.pucks.idle):
             try:
                 await action()

@@ -1,0 +1,219 @@
+"""The per-arm daemon with fake parts on simulated time: the task flow of two arms, the shared
+trigger, SIGTERM, a lost peer, faults and gains reloaded on SIGHUP."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from daemons import scenario, telemetry
+from daemons.arm.daemon import ArmDaemon, Result
+from daemons.arm.memring import MemoryRing
+from daemons.arm.ports import LawInput, LawOutput, Vector
+from daemons.states import State
+from daemons.telemetry import TelemetryWriter
+from wamcell.clock import SimClock, run_sim
+from wamcell.errors import ConfigError, LinkTimeout
+
+
+class FakePucks:
+    def __init__(self, fail_at: int | None = None) -> None:
+        self.reads = 0
+        self.torques: list[Vector] = []
+        self.idled = False
+        self.fail_at = fail_at
+
+    async def start(self) -> None:
+        await asyncio.sleep(0.05)
+
+    async def read_positions(self) -> Vector:
+        self.reads += 1
+        if self.fail_at is not None and self.reads >= self.fail_at:
+            raise LinkTimeout("puck 3: no position reply within 1 ms")
+        await asyncio.sleep(0.0002)
+        return np.zeros(7)
+
+    async def send_torques(self, tau: Vector) -> None:
+        self.torques.append(tau)
+
+    async def idle(self) -> None:
+        self.idled = True
+
+
+class FakeRail:
+    def __init__(self) -> None:
+        self.targets: list[float] = []
+        self.stopped = False
+
+    async def start(self) -> None:
+        await asyncio.sleep(0.1)
+
+    async def exchange(self, target_m: float) -> float:
+        self.targets.append(target_m)
+        return 1.8725
+
+    async def stop(self) -> None:
+        self.stopped = True
+
+
+class FakeLaw:
+    """Perfect tracking: the object is where it is wanted; torque = scale (to see the ramp)."""
+
+    def __init__(self) -> None:
+        self.inputs: list[LawInput] = []
+
+    def compute(self, inp: LawInput) -> LawOutput:
+        self.inputs.append(inp)
+        return LawOutput(np.full(7, inp.scale), 2.0, inp.x_des, inp.x_des,
+                         {"e": np.zeros(6), "stiffness": np.array(inp.gains.k0)})
+
+    def home_object_pose(self, q: Vector) -> Vector:
+        out = np.eye(4)
+        out[:3, 3] = [0.0, -0.5, 0.3]
+        return out
+
+
+@dataclasses.dataclass
+class Cell:
+    left: ArmDaemon
+    right: ArmDaemon
+    ring: MemoryRing
+    laws: tuple[FakeLaw, FakeLaw]
+    pucks: tuple[FakePucks, FakePucks]
+    rails: tuple[FakeRail, FakeRail]
+
+
+def _cell(clock: SimClock, sc: scenario.Scenario, *, tel: TelemetryWriter | None = None,
+          fail_right_at: int | None = None) -> Cell:
+    ring = MemoryRing(clock)
+    laws, rails = (FakeLaw(), FakeLaw()), (FakeRail(), FakeRail())
+    pucks = (FakePucks(), FakePucks(fail_right_at))
+    arms = [ArmDaemon(sc, side, clock=clock, pucks=pucks[i], rail=rails[i], ring=ring.node(side, other),
+                      law=laws[i], leader=(side == "left"), telemetry=tel)
+            for i, (side, other) in enumerate((("left", "right"), ("right", "left")))]
+    return Cell(arms[0], arms[1], ring, laws, pucks, rails)
+
+
+def _short() -> scenario.Scenario:
+    sc = scenario.load_named("insertion")
+    tl = dataclasses.replace(sc.timeline, approach_s=0.2, settle_s=0.1, hold_s=0.1, ramp_s=0.05)
+    seg = dataclasses.replace(sc.path.segments[0], move_s=0.3)
+    return dataclasses.replace(sc, timeline=tl, path=dataclasses.replace(sc.path, segments=(seg,)))
+
+
+async def _both(cell: Cell) -> tuple[Result, Result]:
+    return await asyncio.wait_for(asyncio.gather(cell.left.run(), cell.right.run()), 30)
+
+
+def test_two_arms_run_the_whole_task_and_start_on_the_same_cycle(tmp_path: Path) -> None:
+    sc = _short()
+    tel = TelemetryWriter(tmp_path / "t.mcap")
+
+    async def main() -> tuple[Result, Result]:
+        cell = _cell(SimClock(), sc, tel=tel)
+        return await _both(cell)
+
+    left, right = run_sim(main())
+    tel.close()
+    assert left.completed and right.completed and left.state == right.state == State.IDLE
+    data = telemetry.read(tmp_path / "t.mcap")
+    starts = []
+    for side in ("left", "right"):
+        arm = data[f"/{side}/cycle"]
+        states = arm["state"].astype(int)
+        changes = [State(s) for i, s in enumerate(states) if i == 0 or s != states[i - 1]]
+        assert changes == [State.APPROACH, State.WAIT_TRIGGER, State.COOPERATIVE, State.HOLD,
+                           State.STOPPING, State.IDLE]
+        starts.append(arm["t"][np.argmax(states == State.COOPERATIVE)])
+        assert np.all(np.diff(arm["t"]) == pytest.approx(0.002))  # no missed cycles on sim time
+    assert starts[0] == starts[1]  # the triggered ramp: the same control cycle on both arms
+
+
+def test_sigterm_ramps_to_a_safe_hold_then_idles() -> None:
+    sc = _short()
+
+    async def main() -> tuple[Cell, Result]:
+        cell = _cell(SimClock(), sc)
+        task = asyncio.ensure_future(_both(cell))
+        await asyncio.sleep(0.6)  # mid-trajectory
+        cell.left.request_stop()
+        cell.right.request_stop()
+        left, _ = await task
+        return cell, left
+
+    cell, left = run_sim(main())
+    assert not left.completed and left.state == State.IDLE
+    scales = [inp.scale for inp in cell.laws[0].inputs]
+    ramp = [s for s in scales if 0 < s < 1]
+    assert ramp == sorted(ramp, reverse=True) and len(ramp) >= 20  # 50 ms at 2 ms
+    assert cell.pucks[0].torques[-1].tolist() == [0.0] * 7  # idle: no torque
+    assert cell.pucks[0].idled and cell.rails[0].stopped
+
+
+def test_a_dead_peer_stops_cooperative_motion_and_holds() -> None:
+    sc = _short()
+
+    async def main() -> Cell:
+        cell = _cell(SimClock(), sc)
+        task = asyncio.ensure_future(_both(cell))
+        await asyncio.sleep(0.55)
+        cell.ring.cut.add("right")  # the right arm's writes stop arriving
+        await asyncio.sleep(0.2)
+        assert cell.left.status.state == State.SAFE_HOLD
+        assert "peer" in cell.left.status.reason
+        held = cell.laws[0].inputs[-1]
+        assert np.all(held.xd_des == 0)  # frozen pose
+        cell.left.request_stop()
+        cell.right.request_stop()
+        await task
+        return cell
+
+    cell = run_sim(main())
+    assert cell.left.status.state == State.IDLE
+
+
+def test_a_puck_fault_goes_safe_and_says_why() -> None:
+    sc = _short()
+
+    async def main() -> tuple[Cell, Result, Result]:
+        cell = _cell(SimClock(), sc, fail_right_at=150)  # in WAIT_TRIGGER
+        task = asyncio.ensure_future(_both(cell))
+        await asyncio.sleep(0.6)  # simulated time: the fault comes at ~0.45 s
+        assert cell.left.status.state == State.SAFE_HOLD
+        assert cell.ring.slots["right"][1].healthy is False  # the peer said it went down, and why
+        assert "no position reply" in cell.ring.slots["right"][1].reason
+        cell.left.request_stop()
+        left, right = await task
+        return cell, left, right
+
+    cell, left, right = run_sim(main())
+    assert right.state == State.FAULT and "no position reply" in right.reason and not right.completed
+    assert cell.pucks[1].idled and cell.rails[1].stopped
+    assert left.state == State.IDLE and not left.completed
+
+
+def test_gains_reload_on_sighup_only_when_valid() -> None:
+    sc = _short()
+    new = dataclasses.replace(sc.gains, kv=(1.0,) * 6)
+
+    def bad() -> scenario.Gains:
+        raise ConfigError("left.toml: gains.xi = [0] (expected 6 numbers)")
+
+    async def main() -> Cell:
+        cell = _cell(SimClock(), sc)
+        task = asyncio.ensure_future(_both(cell))
+        await asyncio.sleep(0.1 + 0.05 + 0.01)
+        cell.left.request_reload(bad)
+        await asyncio.sleep(0.01)
+        assert cell.left.gains == sc.gains
+        cell.left.request_reload(lambda: new)
+        await asyncio.sleep(0.01)
+        assert cell.left.gains == new and cell.laws[0].inputs[-1].gains == new
+        await task
+        return cell
+
+    run_sim(main())
