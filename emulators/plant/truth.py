@@ -1,0 +1,75 @@
+"""Ground truth of the plant for reports: a frozen snapshot and the internal-force maths.
+
+Internal forces (thesis 4.2.1: "the majority reside in the system nullspace: internal object
+forces"): with grasp wrenches f = [f_1; m_1; f_2; m_2] (hand on object, {S}, each at its grasp
+point p_i) and the grasp matrix W = [[I, 0, I, 0], [[p_1 - p_o]x, I, [p_2 - p_o]x, I]] mapping
+them to the net object wrench at the object origin p_o, the internal part is
+f_int = (I - W⁺W)·f: the wrenches that cancel on the object and only strain it.
+The squeeze force is its scalar summary along the grasp line u = (p_2 - p_1)/|p_2 - p_1|:
+½·(f_int,1 - f_int,2)·u, positive when the hands push the object together, negative when they pull.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from emulators.plant.contact import ContactReport
+from emulators.plant.geometry import skew
+
+Vector = npt.NDArray[np.float64]
+Matrix = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class PlantTruth:
+    """One instant of ground truth (station frame {S}, SI units).
+
+    ``object_pose``: 4x4 pose of {O}; ``object_twist``: (v of the {O} origin, ω), {S} axes;
+    ``contact_wrench``: total force of the environment on the object and its moment about
+    the {O} origin; ``contacts``: per body; ``grasp_wrenches``: per hand, wrench of the hand on
+    the object at its grasp point (zeros while open); ``internal_wrench``: the 12-vector
+    (I - W⁺W)·f (zeros unless two hands hold); ``squeeze_force``: N, see module doc;
+    ``constraint_drift``: largest grasp/stand constraint error, m or rad.
+    """
+
+    time: float
+    object_pose: Matrix
+    object_twist: Vector
+    contact_wrench: Vector
+    contacts: tuple[ContactReport, ...]
+    grasp_wrenches: tuple[Vector, ...]
+    grasp_engaged: tuple[bool, ...]
+    stand_holds: bool
+    internal_wrench: Vector
+    squeeze_force: float
+    constraint_drift: float
+
+
+def grasp_matrix(p_o: Vector, points: Sequence[Vector]) -> Matrix:
+    """W (6 x 6n): hand wrenches at ``points`` ({S}) to the net wrench at ``p_o``."""
+    blocks = []
+    for p in points:
+        b = np.eye(6)
+        b[3:, :3] = skew(p - p_o)
+        blocks.append(b)
+    return np.hstack(blocks)
+
+
+def internal_wrench(p_o: Vector, points: Sequence[Vector | None],
+                    wrenches: Sequence[Vector]) -> tuple[Vector, float]:
+    """(I - W⁺W)·f and the squeeze force for two grasps; zeros unless both are engaged."""
+    n = len(wrenches)
+    if n != 2 or any(p is None for p in points):
+        return np.zeros(6 * n), 0.0
+    pts = [p for p in points if p is not None]
+    w = grasp_matrix(p_o, pts)
+    f = np.concatenate(list(wrenches))
+    f_int = f - np.linalg.pinv(w) @ (w @ f)
+    line = pts[1] - pts[0]
+    length = float(np.linalg.norm(line))
+    squeeze = 0.0 if length < 1e-9 else float(0.5 * (f_int[0:3] - f_int[6:9]) @ (line / length))
+    return f_int, squeeze
