@@ -321,11 +321,15 @@ class Plant:
         return self._q[self.cell.arms[arm].q_slice].copy()
 
     def energy(self) -> float:
-        """Kinetic + potential energy of the whole cell, J (rotor inertia included)."""
+        """Kinetic + potential energy of the cell, J: links, rotors, gravity and the hard-stop
+        springs (contact springs are not included)."""
         model, data = self._model, self._data
         kin = pin.computeKineticEnergy(model, data, self._q, self._v)
         pot = pin.computePotentialEnergy(model, data, self._q)
-        return float(kin + pot + 0.5 * self._arm0 @ (self._v * self._v))
+        qs = self._q[self._si]
+        over = np.maximum(self._lo - qs, 0.0) + np.maximum(qs - self._hi, 0.0)
+        stops = 0.5 * float(self._k @ (over * over))
+        return float(kin + pot + stops + 0.5 * self._arm0 @ (self._v * self._v))
 
     def truth(self) -> PlantTruth:
         """A snapshot of the ground truth now (object pose, contacts, grasp forces)."""
