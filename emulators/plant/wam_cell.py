@@ -16,15 +16,18 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from controller.model import TOOL_FRAME, build_wam_pin_model, wam7
 from emulators.plant.assembly import ArmSpec, CellModel, assemble
-from emulators.plant.config import ArmSetup, ObjectConfig, PlantConfig, Pose
+from emulators.plant.config import ObjectConfig, PlantConfig, Pose
 from emulators.plant.geometry import pose_matrix
 from emulators.plant.ik import reach
 from emulators.plant.plant import Plant
 from wamcell import wam_data
+
+Vector = npt.NDArray[np.float64]
 
 ARM_NAMES = ("left", "right")
 
@@ -120,7 +123,7 @@ def wam_cell(cfg: PlantConfig | None = None, *, grasped: bool = False) -> Plant:
     return plant
 
 
-def gravity_torques(plant: Plant, arm: int) -> np.ndarray:  # type: ignore[type-arg]
+def gravity_torques(plant: Plant, arm: int) -> Vector:
     """Gravity torques of arm ``arm``'s joints (no object, no rail) at the plant's true
     configuration, N·m, from the controller's WAM model -- a test and scenario helper."""
     return wam7().gravity(plant.true_joint_positions(arm))
