@@ -215,8 +215,13 @@ class RingNode:
                    == self._trigger.key for s in self._slots.values())
 
     def cycle_offset(self, node_id: int) -> float | None:
-        """Estimated cycles by which ``node_id``'s counter is ahead of this node's."""
-        return self._slot(node_id).offset.value
+        """Estimated cycles by which ``node_id``'s counter is ahead of this node's.
+
+        Symmetric (latency cancelled) once the peer's records report its estimate of us.
+        """
+        s = self._slot(node_id)
+        theirs = None if s.record is None else dict(s.record.offsets).get(self.node_id)
+        return trig.symmetric_offset(s.offset.value, theirs)
 
     def slot(self, node_id: int) -> SlotView:
         """The peer slot ``node_id`` as of now."""
@@ -368,7 +373,7 @@ class RingNode:
 
     def _adopt_triggers(self, cycle: int) -> None:
         for s in self._slots.values():
-            offset = s.offset.value
+            offset = self.cycle_offset(s.node_id)
             if s.record is None or offset is None:
                 continue
             adopted = trig.adopt(self._trigger, s.record.trigger, offset, cycle)
@@ -378,7 +383,9 @@ class RingNode:
 
     def _send(self, cycle: int, state: ArmState, now: float, *, heartbeat: bool) -> RingRecord:
         wire = self._trigger.wire() if self._trigger is not None else TriggerWire()
-        record = RingRecord(self.node_id, self.incarnation, self._seq + 1, cycle, now, wire, state, heartbeat)
+        offsets = tuple((n, v) for n, s in sorted(self._slots.items()) if (v := s.offset.value) is not None)
+        record = RingRecord(self.node_id, self.incarnation, self._seq + 1, cycle, now, wire, state,
+                            heartbeat, offsets)
         data = encode(record)
         self._backend.publish(data)
         self._seq += 1

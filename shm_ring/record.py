@@ -9,7 +9,7 @@ tool pose, rail position, task phase, health flags).
 
 This module is a pure codec (STYLE 1): :func:`encode` and :func:`decode`, no I/O, no clock.
 
-Layout version 1, little-endian, no padding, :data:`RECORD_SIZE` = 228 bytes::
+Layout version 1, little-endian, no padding, :data:`RECORD_SIZE` = 292 bytes::
 
     off  size  field            type   meaning
       0     2  magic            2s     b"WR"
@@ -25,7 +25,8 @@ Layout version 1, little-endian, no padding, :data:`RECORD_SIZE` = 228 bytes::
      40     4  trigger_id       u32    0 = no trigger yet (see shm_ring.trigger)
      44     1  trigger_origin   u8     node that armed the trigger
      45     1  flags            u8     bit 0 HEARTBEAT: a repeat while the writer is not cycling
-     46     2  reserved         2x     zero
+     46     1  offset_mask      u8     bit n set: ``offsets[n]`` holds an estimate
+     47     1  reserved         x      zero
      48     8  trigger_cycle    i64    the writer's cycle at which it acts; -1 = disarmed
      56    24  object_pos       3 f64  object position in the station frame {S}, m
      80    32  object_quat      4 f64  object orientation in {S}, unit quaternion (w, x, y, z)
@@ -33,12 +34,18 @@ Layout version 1, little-endian, no padding, :data:`RECORD_SIZE` = 228 bytes::
     160    24  tool_pos         3 f64  this arm's tool-frame position in {S}, m
     184    32  tool_quat        4 f64  this arm's tool-frame orientation in {S} (w, x, y, z)
     216     8  rail_pos         f64    rail (RTU) carriage position from {S}, m (thesis 3.5, A.3)
-    224     4  crc32            u32    zlib.crc32 of bytes 0..223
+    224    64  offsets          8 f64  the writer's one-way cycle-offset estimate of node n
+                                       (shm_ring.trigger.CycleOffset), 0.0 where unset
+    288     4  crc32            u32    zlib.crc32 of bytes 0..287
 
 A pose travels as position plus quaternion (7 numbers) rather than a 4x4 matrix (16): smaller,
 and no redundant rotation to disagree with itself. Any change to this table bumps
 :data:`LAYOUT_VERSION`; a reader refuses other versions (:class:`~wamcell.errors.ProtocolError`),
 so two nodes built from different layouts fail loudly instead of misreading each other.
+
+The ``offsets`` let two nodes align their cycle counters without a shared clock: each measures
+the other's counter one way (biased by the latency), and half the difference of the two
+estimates cancels a symmetric latency (see :func:`shm_ring.trigger.symmetric_offset`).
 """
 
 from __future__ import annotations
@@ -55,7 +62,7 @@ from wamcell.errors import ProtocolError
 MAGIC = b"WR"
 LAYOUT_VERSION = 1
 #: Slots in one ring (node ids 0..MAX_NODES-1). The thesis cell has two; the wire allows more.
-MAX_NODES = 16
+MAX_NODES = 8
 #: ``trigger_cycle`` value meaning "no trigger armed".
 NO_CYCLE = -1
 #: ``flags`` bit: the record repeats the writer's last state while it is not cycling; its
@@ -63,8 +70,8 @@ NO_CYCLE = -1
 FLAG_HEARTBEAT = 0x01
 _KNOWN_FLAGS = FLAG_HEARTBEAT
 
-_HEADER = "<2sHHBBIQqdIIBB2xq"
-_BODY = "3d4d6d3d4dd"
+_HEADER = "<2sHHBBIQqdIIBBBxq"
+_BODY = "3d4d6d3d4dd8d"
 _PAYLOAD = struct.Struct(_HEADER + _BODY)
 _CRC = struct.Struct("<I")
 RECORD_SIZE = _PAYLOAD.size + _CRC.size
@@ -152,6 +159,8 @@ class RingRecord:
     """One slot value: header plus :class:`ArmState`. ``timestamp`` is the writer's clock, s.
 
     ``heartbeat`` marks a repeat sent while the writer is not cycling (:data:`FLAG_HEARTBEAT`).
+    ``offsets``: ``(node, cycles)`` pairs, ascending by node, of the writer's one-way estimate
+    of how far each peer's cycle counter is ahead of its own.
     """
 
     node_id: int
@@ -162,6 +171,7 @@ class RingRecord:
     trigger: TriggerWire = field(default_factory=TriggerWire)
     state: ArmState = field(default_factory=ArmState)
     heartbeat: bool = False
+    offsets: tuple[tuple[int, float], ...] = ()
 
 
 def encode(record: RingRecord) -> bytes:
@@ -180,11 +190,12 @@ def encode(record: RingRecord) -> bytes:
         + _vec("tool_quat", s.tool_quat, 4)
         + _vec("rail_pos", (s.rail_pos,), 1)
     )
+    mask, offsets = _encode_offsets(record.offsets)
     payload = _PAYLOAD.pack(
         MAGIC, LAYOUT_VERSION, RECORD_SIZE, record.node_id, _phase(s.phase), record.incarnation,
         record.seq, record.cycle, _finite("timestamp", record.timestamp), _health(s.health),
         record.trigger.trigger_id, record.trigger.origin, FLAG_HEARTBEAT if record.heartbeat else 0,
-        record.trigger.cycle, *floats,
+        mask, record.trigger.cycle, *floats, *offsets,
     )
     return payload + _CRC.pack(zlib.crc32(payload))
 
@@ -210,7 +221,7 @@ def decode(data: bytes | bytearray | memoryview) -> RingRecord:
     if (computed := zlib.crc32(payload)) != crc:
         raise ProtocolError(f"ring record: CRC mismatch (got {crc:#010x}, computed {computed:#010x})")
     (_, _, size, node_id, phase, incarnation, seq, cycle, timestamp, health,
-     trigger_id, origin, flags, trigger_cycle, *floats) = _PAYLOAD.unpack(payload)
+     trigger_id, origin, flags, mask, trigger_cycle, *floats) = _PAYLOAD.unpack(payload)
     if size != RECORD_SIZE:
         raise ProtocolError(f"ring record: size field {size}, expected {RECORD_SIZE}")
     if flags & ~_KNOWN_FLAGS:
@@ -226,7 +237,8 @@ def decode(data: bytes | bytearray | memoryview) -> RingRecord:
         rail_pos=_finite("rail_pos", floats[20]),
     )
     record = RingRecord(node_id, incarnation, seq, cycle, _finite("timestamp", timestamp),
-                        TriggerWire(trigger_id, origin, trigger_cycle), state, bool(flags & FLAG_HEARTBEAT))
+                        TriggerWire(trigger_id, origin, trigger_cycle), state, bool(flags & FLAG_HEARTBEAT),
+                        _decode_offsets(mask, floats[21:]))
     _check_header(record)
     return record
 
@@ -245,6 +257,29 @@ def _check_header(r: RingRecord) -> None:
     for name, value, ok, expected in checks:
         if not (isinstance(value, int) and ok):
             raise ProtocolError(f"ring record: {name} = {value!r} (expected {expected})")
+
+
+def _encode_offsets(pairs: tuple[tuple[int, float], ...]) -> tuple[int, list[float]]:
+    values = [0.0] * MAX_NODES
+    mask = 0
+    for node, value in pairs:
+        if not (isinstance(node, int) and 0 <= node < MAX_NODES) or mask & (1 << node):
+            raise ProtocolError(f"ring record: offsets node {node!r} (expected distinct 0..{MAX_NODES - 1})")
+        mask |= 1 << node
+        values[node] = _finite(f"offsets[{node}]", value)
+    if list(pairs) != sorted(pairs):
+        raise ProtocolError("ring record: offsets not in ascending node order")
+    return mask, values
+
+
+def _decode_offsets(mask: int, values: list[float]) -> tuple[tuple[int, float], ...]:
+    pairs = []
+    for node, value in enumerate(values):
+        if mask & (1 << node):
+            pairs.append((node, _finite(f"offsets[{node}]", value)))
+        elif value != 0.0:
+            raise ProtocolError(f"ring record: offsets[{node}] = {value!r} but not flagged set")
+    return tuple(pairs)
 
 
 def _vec(name: str, values: tuple[float, ...], n: int) -> tuple[float, ...]:

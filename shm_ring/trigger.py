@@ -12,7 +12,8 @@ at which it takes effect*, chosen ahead by the writer (``arm(..., at_cycle=now +
   repeats it, so one lost message loses nothing.
 * A node that sees a newer trigger (higher ``(trigger_id, origin)``) adopts it, converting
   the cycle into its own numbering with the measured cycle offset to that writer
-  (:class:`CycleOffset`), and from then on repeats it in its own records — which is also the
+  (:class:`CycleOffset`, made symmetric with the peer's own estimate carried in its records:
+  :func:`symmetric_offset`), and from then on repeats it in its own records — which is also the
   acknowledgement the origin can wait for.
 * Two free-running loops of the same period differ by a fixed phase; "the same control cycle"
   means the cycle whose start is nearest to the peer's (|Δt| <= period/2 plus the one-way
@@ -93,6 +94,19 @@ def adopt(current: Trigger | None, wire: TriggerWire, offset: float, now_cycle: 
 def to_local(peer_cycle: int, offset: float) -> int:
     """The local cycle nearest to the peer's ``peer_cycle`` (half-up, deterministic)."""
     return math.floor(peer_cycle - offset + 0.5)
+
+
+def symmetric_offset(mine: float | None, theirs: float | None) -> float | None:
+    """How many cycles a peer's counter is ahead of ours, with the latency cancelled.
+
+    ``mine`` is our one-way estimate of the peer (:class:`CycleOffset`: true offset minus the
+    latency peer->us, in cycles); ``theirs`` is the peer's one-way estimate of us, as its
+    records report it (minus offset, minus the latency us->peer). Half their difference is the
+    true offset when the two latencies are equal. Without the peer's estimate, ``mine`` alone.
+    """
+    if mine is None or theirs is None:
+        return mine
+    return (mine - theirs) / 2
 
 
 def fired(trigger: Trigger | None, cycle: int) -> bool:

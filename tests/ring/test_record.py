@@ -34,6 +34,7 @@ GOLDEN = RingRecord(
         object_twist=(0.1, 0.2, 0.3, 0.4, 0.5, 0.6), tool_pos=(0.5, -0.25, 0.6),
         tool_quat=(0.0, 1.0, 0.0, 0.0), rail_pos=0.5,
     ),
+    offsets=((0, -0.25),),
 )
 
 
@@ -50,10 +51,10 @@ def _patch(raw: bytes, offset: int, fmt: str, value: object) -> bytes:
 
 def test_golden_layout_each_field_at_its_documented_offset() -> None:
     raw = encode(GOLDEN)
-    assert len(raw) == RECORD_SIZE == 228
+    assert len(raw) == RECORD_SIZE == 292
     assert raw[0:2] == b"WR"                                             # magic
     assert raw[2:4] == b"\x01\x00"                                       # version 1, LE
-    assert raw[4:6] == (228).to_bytes(2, "little")                        # size
+    assert raw[4:6] == (292).to_bytes(2, "little")                        # size
     assert raw[6] == 1                                                   # node_id
     assert raw[7] == 3                                                   # phase WAIT_TRIGGER
     assert raw[8:12] == bytes.fromhex("d4c3b2a1")                        # incarnation, LE
@@ -62,7 +63,7 @@ def test_golden_layout_each_field_at_its_documented_offset() -> None:
     assert raw[28:36] == struct.pack("<d", 12.5)                         # timestamp
     assert raw[36:40] == (0x30).to_bytes(4, "little")                    # OVERRUN | PEER_LOST
     assert raw[40:44] == (3).to_bytes(4, "little")                       # trigger_id
-    assert raw[44] == 0 and raw[45] == 0 and raw[46:48] == b"\0\0"       # origin, flags, reserved
+    assert raw[44:48] == b"\x00\x00\x01\x00"                             # origin, flags, mask, -
     assert raw[48:56] == (1250).to_bytes(8, "little")                    # trigger_cycle
     assert struct.unpack_from("<3d", raw, 56) == (0.0, 0.0, 0.6)         # object_pos
     assert struct.unpack_from("<4d", raw, 80) == (1.0, 0.0, 0.0, 0.0)    # object_quat
@@ -70,7 +71,8 @@ def test_golden_layout_each_field_at_its_documented_offset() -> None:
     assert struct.unpack_from("<3d", raw, 160) == (0.5, -0.25, 0.6)      # tool_pos
     assert struct.unpack_from("<4d", raw, 184) == (0.0, 1.0, 0.0, 0.0)   # tool_quat
     assert struct.unpack_from("<d", raw, 216) == (0.5,)                  # rail_pos
-    assert raw[224:228] == struct.pack("<I", zlib.crc32(raw[:224]))      # crc32
+    assert struct.unpack_from("<8d", raw, 224) == (-0.25,) + (0.0,) * 7  # offsets (node 0 set)
+    assert raw[288:292] == struct.pack("<I", zlib.crc32(raw[:288]))      # crc32
     assert decode(raw) == GOLDEN
 
 
@@ -102,6 +104,7 @@ records = st.builds(
     timestamp=finite,
     trigger=st.builds(TriggerWire, u32, node, st.integers(NO_CYCLE, 2**63 - 1)),
     state=states, heartbeat=st.booleans(),
+    offsets=st.dictionaries(node, finite).map(lambda d: tuple(sorted(d.items()))),
 )
 
 
@@ -124,12 +127,12 @@ def test_any_corrupted_byte_is_refused(record: RingRecord, pos: int, xor: int) -
 @pytest.mark.parametrize(("raw", "message"), [
     (b"", "bad magic"),
     (b"XX" + encode(GOLDEN)[2:], "bad magic"),
-    (encode(GOLDEN)[:-1], "227 bytes, expected 228"),
-    (encode(GOLDEN) + b"\0", "229 bytes, expected 228"),
+    (encode(GOLDEN)[:-1], "291 bytes, expected 292"),
+    (encode(GOLDEN) + b"\0", "293 bytes, expected 292"),
     (_patch(encode(GOLDEN), 2, "<H", 2), "incompatible layout version 2"),
     (_patch(encode(GOLDEN), 4, "<H", 200), "size field 200"),
     (encode(GOLDEN)[:-4] + b"\0\0\0\0", "CRC mismatch"),
-    (_patch(encode(GOLDEN), 6, "<B", MAX_NODES), "node_id = 16"),
+    (_patch(encode(GOLDEN), 6, "<B", MAX_NODES), "node_id = 8"),
     (_patch(encode(GOLDEN), 7, "<B", 9), "unknown phase 9"),
     (_patch(encode(GOLDEN), 12, "<Q", 0), "seq = 0"),
     (_patch(encode(GOLDEN), 20, "<q", -5), "cycle = -5"),
@@ -140,6 +143,8 @@ def test_any_corrupted_byte_is_refused(record: RingRecord, pos: int, xor: int) -
     (_patch(encode(GOLDEN), 48, "<q", -2), "trigger_cycle = -2"),
     (_patch(encode(GOLDEN), 56, "<d", math.nan), "object_pos = nan"),
     (_patch(encode(GOLDEN), 216, "<d", -math.inf), "rail_pos = -inf"),
+    (_patch(encode(GOLDEN), 224, "<d", math.nan), r"offsets\[0\] = nan"),
+    (_patch(encode(GOLDEN), 232, "<d", 1.0), r"offsets\[1\] = 1.0 but not flagged"),
 ])
 def test_malformed_records_say_what_is_wrong(raw: bytes, message: str) -> None:
     with pytest.raises(ProtocolError, match=message):
@@ -164,6 +169,10 @@ def test_other_layout_version_is_named_incompatible() -> None:
     (RingRecord(0, 0, 1, 0, 0.0, state=ArmState(phase=12)), "unknown phase 12"),  # type: ignore[arg-type]
     (RingRecord(0, 0, 1, 0, 0.0, state=ArmState(health=1 << 30)), "unknown health bits"),  # type: ignore[arg-type]
     (RingRecord(0, 0, 1.5, 0, 0.0), "seq = 1.5"),  # type: ignore[arg-type]
+    (RingRecord(0, 0, 1, 0, 0.0, offsets=((8, 0.0),)), "offsets node 8"),
+    (RingRecord(0, 0, 1, 0, 0.0, offsets=((1, 0.0), (1, 2.0))), "offsets node 1"),
+    (RingRecord(0, 0, 1, 0, 0.0, offsets=((2, 0.0), (1, 2.0))), "ascending"),
+    (RingRecord(0, 0, 1, 0, 0.0, offsets=((1, math.inf),)), r"offsets\[1\] = inf"),
 ])
 def test_encode_refuses_what_the_layout_cannot_carry(record: RingRecord, message: str) -> None:
     with pytest.raises(ProtocolError, match=message):
