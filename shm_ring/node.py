@@ -23,77 +23,16 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import secrets
-from collections import deque
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from types import TracebackType
 
 from shm_ring import trigger as trig
 from shm_ring.backend import RingBackend
 from shm_ring.config import RingConfig
 from shm_ring.record import ArmState, RingRecord, TriggerWire, decode, encode
+from shm_ring.slots import PeerLoss, RingStats, Slot, SlotView
 from wamcell.clock import Clock
 from wamcell.errors import LinkError, LinkTimeout, PeerError, ProtocolError
-
-
-@dataclass(frozen=True)
-class SlotView:
-    """A peer's slot as this node sees it now.
-
-    ``age_s``: time since the newest record arrived (this node's clock), ``None`` if none yet.
-    ``alive``: the transport's liveliness (``None`` before it said anything).
-    ``error``: set when the newest arrival on this slot was malformed or incompatible.
-    """
-
-    node_id: int
-    record: RingRecord | None
-    received_at: float | None
-    age_s: float | None
-    stale: bool
-    alive: bool | None
-    error: ProtocolError | None
-
-    @property
-    def lost(self) -> bool:
-        """Stale or announced gone: cooperative motion must not rely on this peer."""
-        return self.stale or self.alive is False
-
-
-@dataclass(frozen=True)
-class PeerLoss:
-    """A peer that was fresh became lost at ``at`` (this node's clock), and why."""
-
-    node_id: int
-    at: float
-    reason: str
-
-
-@dataclass
-class RingStats:
-    """Counters since the node opened."""
-
-    published: int = 0
-    heartbeats: int = 0
-    received: int = 0
-    received_shm: int = 0
-    malformed: int = 0
-    duplicates: int = 0
-    missed: int = 0
-    restarts: int = 0
-    foreign: int = 0
-    late_triggers: int = 0
-
-
-@dataclass
-class _Slot:
-    node_id: int
-    offset: trig.CycleOffset
-    record: RingRecord | None = None
-    received_at: float | None = None
-    alive: bool | None = None
-    error: ProtocolError | None = None
-    was_fresh: bool = False
-    pending: deque[tuple[int, float]] = field(default_factory=lambda: deque(maxlen=256))
 
 
 class RingNode:
@@ -106,7 +45,7 @@ class RingNode:
         self.stats = RingStats()
         self.incarnation = secrets.randbits(32) if incarnation is None else incarnation
         self._backend = backend
-        self._slots = {n: _Slot(n, trig.CycleOffset(config.offset_window)) for n in config.peers}
+        self._slots = {n: Slot(n, trig.CycleOffset(config.offset_window)) for n in config.peers}
         self._seq = 0
         self._cycle: int | None = None
         self._published_at: float | None = None
@@ -119,6 +58,7 @@ class RingNode:
         self._open = False
         #: The transport error of the last failed heartbeat, if any.
         self.last_heartbeat_error: LinkError | None = None
+        self._listeners: list[Callable[[RingRecord, float], None]] = []
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -253,6 +193,10 @@ class RingNode:
         """:meth:`require` for every peer, by node id."""
         return {n: self.require(n) for n in self.config.peers}
 
+    def add_listener(self, listener: Callable[[RingRecord, float], None]) -> None:
+        """Call ``listener(record, received_at)`` for every new peer record (telemetry, benchmarks)."""
+        self._listeners.append(listener)
+
     @property
     def losses(self) -> tuple[PeerLoss, ...]:
         """Every peer loss reported so far, oldest first."""
@@ -330,7 +274,7 @@ class RingNode:
 
     # -- internals ---------------------------------------------------------------------------
 
-    def _slot(self, node_id: int) -> _Slot:
+    def _slot(self, node_id: int) -> Slot:
         try:
             return self._slots[node_id]
         except KeyError:
@@ -344,7 +288,7 @@ class RingNode:
             raise ProtocolError("ring: no cycle published yet")
         return self._cycle
 
-    def _store(self, s: _Slot, record: RingRecord) -> None:
+    def _store(self, s: Slot, record: RingRecord) -> None:
         old = s.record
         if old is not None and old.incarnation != record.incarnation:
             self.stats.restarts += 1
@@ -358,6 +302,8 @@ class RingNode:
         s.record, s.received_at, s.error = record, self.clock.now(), None
         if not record.heartbeat:
             s.pending.append((record.cycle, s.received_at))
+        for listener in self._listeners:
+            listener(record, s.received_at)
         self._check_losses()
 
     def _sample_offsets(self, cycle: int, now: float) -> None:

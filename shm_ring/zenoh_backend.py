@@ -1,0 +1,198 @@
+"""The zenoh transport of the ring: SHM on one host, TCP across hosts, explicit endpoints.
+
+Key expressions, for ring ``name`` under ``key_prefix``::
+
+    <key_prefix>/<name>/slot/<node>     the node's record (one publisher per node)
+    <key_prefix>/<name>/alive/<node>    the node's liveliness token
+
+Each node is a zenoh *peer* with the listen/connect endpoints of its config and nothing else:
+multicast scouting and gossip are off (ARCHITECTURE "Transports": never multicast). With
+``shared_memory`` every record is written into a zenoh SHM buffer, so between two processes
+of one host only a descriptor crosses the socket (the receiver sees ``payload.as_shm()``).
+
+Zenoh calls back on its own threads; the callbacks copy the bytes and hand them to the event
+loop with ``call_soon_threadsafe`` (STYLE 12). Sessions are closed on every exit path:
+:meth:`ZenohBackend.close`, and a ``weakref.finalize`` for a backend dropped unclosed or alive
+at interpreter exit (a zenoh process that exits without ``session.close()`` hangs).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import weakref
+from collections.abc import Callable
+from typing import Any
+
+import zenoh
+
+from shm_ring.backend import RingSink
+from shm_ring.config import ZenohConfig
+from shm_ring.shmclean import clean_stale_segments
+from wamcell.errors import LinkClosed, LinkError
+
+log = logging.getLogger(__name__)
+
+
+def zenoh_settings(cfg: ZenohConfig) -> dict[str, Any]:
+    """The zenoh config keys this backend sets (``insert_json5`` path -> value)."""
+    retry_ms = 100
+    return {
+        "mode": "peer",
+        "scouting/multicast/enabled": False,
+        "scouting/gossip/enabled": False,
+        "listen/endpoints": list(cfg.listen),
+        "listen/exit_on_failure": True,
+        "connect/endpoints": list(cfg.connect),
+        "connect/retry": {"period_init_ms": retry_ms, "period_max_ms": 8 * retry_ms,
+                          "period_increase_factor": 2},
+        "transport/shared_memory/enabled": cfg.shared_memory,
+        "transport/link/tx/lease": round(cfg.lease_s * 1000),
+        "transport/unicast/lowlatency": cfg.lowlatency,
+        "transport/unicast/qos/enabled": not cfg.lowlatency,
+        # Read-only admin space: lets locators() report the port bound for "tcp/...:0".
+        "adminspace/enabled": True,
+        "adminspace/permissions": {"read": True, "write": False},
+    }
+
+
+def zenoh_config(cfg: ZenohConfig) -> zenoh.Config:
+    """A ``zenoh.Config`` with :func:`zenoh_settings` applied over zenoh's defaults."""
+    zconf = zenoh.Config()
+    for key, value in zenoh_settings(cfg).items():
+        zconf.insert_json5(key, json.dumps(value))
+    return zconf
+
+
+class ZenohBackend:
+    """One node's zenoh session for ring ``ring_name`` (see module doc)."""
+
+    has_liveliness = True
+
+    def __init__(self, config: ZenohConfig, ring_name: str) -> None:
+        self.config = config
+        self._base = f"{config.key_prefix}/{ring_name}"
+        self._session: Any = None
+        self._publisher: Any = None
+        self._provider: Any = None
+        self._entities: list[Any] = []
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._sink: RingSink | None = None
+        self._closed = False
+        self._finalizer: weakref.finalize[Any, Any] | None = None
+        #: Records published through an SHM buffer, and those that fell back to plain bytes.
+        self.shm_sent = 0
+        self.shm_fallbacks = 0
+
+    async def open(self, node_id: int, sink: RingSink) -> None:
+        if self._session is not None or self._closed:
+            raise LinkError("zenoh ring: backend already used")
+        cfg = self.config
+        if cfg.shared_memory and cfg.clean_stale_shm:
+            removed = clean_stale_segments(min_age_s=cfg.stale_shm_min_age_s)
+            if removed:
+                log.info("removed %d stale zenoh shm segment(s): %s", len(removed), [p.name for p in removed])
+        self._loop, self._sink = asyncio.get_running_loop(), sink
+        try:
+            self._session = await asyncio.wait_for(
+                self._loop.run_in_executor(None, zenoh.open, zenoh_config(cfg)), cfg.open_timeout_s)
+        except (zenoh.ZError, TimeoutError) as e:
+            self._closed = True
+            raise LinkError(f"zenoh ring: cannot open session ({cfg.listen=}, {cfg.connect=}): {e}") from e
+        self._finalizer = weakref.finalize(self, _close_session, self._session)
+        try:
+            self._declare(node_id)
+        except zenoh.ZError as e:
+            await self.close()
+            raise LinkError(f"zenoh ring: cannot declare node {node_id}: {e}") from e
+
+    def _declare(self, node_id: int) -> None:
+        s = self._session
+        self._publisher = s.declare_publisher(
+            f"{self._base}/slot/{node_id}", express=self.config.express,
+            congestion_control=zenoh.CongestionControl.DROP, priority=zenoh.Priority.REAL_TIME)
+        if self.config.shared_memory:
+            self._provider = zenoh.shm.ShmProvider.default_backend(self.config.shm_pool_bytes)
+        self._entities = [
+            self._publisher,
+            s.declare_subscriber(f"{self._base}/slot/*", self._on_sample,
+                                 allowed_origin=zenoh.Locality.REMOTE),
+            s.liveliness().declare_token(f"{self._base}/alive/{node_id}"),
+            s.liveliness().declare_subscriber(f"{self._base}/alive/*", self._on_alive, history=True),
+        ]
+
+    def publish(self, data: bytes) -> None:
+        if self._closed or self._publisher is None:
+            raise LinkClosed("zenoh ring: not open")
+        try:
+            self._publisher.put(self._shm_buffer(data) if self._provider is not None else data)
+        except zenoh.ZError as e:
+            raise LinkError(f"zenoh ring: put failed: {e}") from e
+
+    def _shm_buffer(self, data: bytes) -> Any:
+        try:
+            buf = self._provider.alloc(len(data), policy=zenoh.shm.GarbageCollect())
+        except zenoh.ZError:
+            self.shm_fallbacks += 1  # pool exhausted: still delivered, by copy
+            return data
+        buf[0:len(data)] = data
+        self.shm_sent += 1
+        return buf
+
+    async def close(self) -> None:
+        self._closed = True
+        entities, self._entities, self._publisher = self._entities, [], None
+        for entity in reversed(entities):
+            with contextlib.suppress(zenoh.ZError):
+                entity.undeclare()
+        if self._finalizer is not None:
+            self._finalizer()  # session.close(), once
+        self._session = self._provider = None
+
+    def locators(self) -> list[str]:
+        """The endpoints this session actually listens on (ports resolved), from the admin space."""
+        if self._session is None:
+            raise LinkClosed("zenoh ring: not open")
+        zid = str(self._session.zid())
+        for reply in self._session.get(f"@/{zid}/peer", timeout=2.0):
+            if reply.ok is not None:
+                info = json.loads(reply.ok.payload.to_bytes())
+                return [str(x) for x in info.get("locators", [])]
+        raise LinkError("zenoh ring: admin space did not report the session's locators")
+
+    # -- zenoh threads ---------------------------------------------------------------------
+
+    def _on_sample(self, sample: Any) -> None:
+        # Copy here, on zenoh's thread: an SHM buffer is released when the callback returns.
+        node = _node_of(str(sample.key_expr))
+        data, via_shm = sample.payload.to_bytes(), sample.payload.as_shm() is not None
+        self._post(lambda s: s.on_record(node, data, via_shm))
+
+    def _on_alive(self, sample: Any) -> None:
+        node = _node_of(str(sample.key_expr))
+        alive = sample.kind == zenoh.SampleKind.PUT
+        self._post(lambda s: s.on_liveliness(node, alive))
+
+    def _post(self, action: Callable[[RingSink], None]) -> None:
+        loop, sink = self._loop, self._sink
+        if self._closed or loop is None or sink is None:
+            return
+        with contextlib.suppress(RuntimeError):  # the loop closed meanwhile
+            loop.call_soon_threadsafe(self._deliver, action, sink)
+
+    def _deliver(self, action: Callable[[RingSink], None], sink: RingSink) -> None:
+        if not self._closed:
+            action(sink)
+
+
+def _node_of(key: str) -> int:
+    """Node id from the last key chunk; -1 for a foreign key (counted as such by the node)."""
+    last = key.rsplit("/", 1)[-1]
+    return int(last) if last.isdigit() else -1
+
+
+def _close_session(session: Any) -> None:
+    with contextlib.suppress(Exception):
+        session.close()
