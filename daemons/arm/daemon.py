@@ -29,7 +29,7 @@ import numpy as np
 
 from daemons.arm import task
 from daemons.arm.ports import Law, LawInput, LawOutput, PeerRecord, PeerView, Pucks, Rail, Ring, Vector
-from daemons.arm.trajectory import DesiredPose, desired_pose
+from daemons.arm.trajectory import DesiredMotion, Schedule
 from daemons.loop import PeriodicLoop, Tick
 from daemons.scenario import Gains, Scenario
 from daemons.states import State
@@ -89,8 +89,8 @@ class ArmDaemon:
         self._reload: Callable[[], Gains] | None = None
         self._trigger_at: float | None = None
         self._rail_target = scenario.rail.initial_m
-        self._last_desired: DesiredPose | None = None
-        self._home_object: Vector | None = None
+        self._last_desired: DesiredMotion | None = None
+        self._schedule: Schedule | None = None
         self.topic = f"/{side}/cycle"
         if telemetry is not None:
             telemetry.channel(self.topic, ARM_CYCLE)
@@ -156,8 +156,9 @@ class ArmDaemon:
         joints = await self.pucks.read_positions()
         rail_m = await self.rail.exchange(self._rail_target)
         q, qd = self.estimator.update(t, np.concatenate(([rail_m], joints)))
-        if self._home_object is None:
-            self._home_object = self.law.home_object_pose(q)
+        if self._schedule is None:
+            self._schedule = Schedule(self.scenario, self.law.home_object_pose(q))
+            self.law.hold_posture(q)
         peer = self.ring.peer()
         peer_ok = (peer is not None and peer.age_s <= self.scenario.timeline.peer_timeout_s
                    and peer.record.healthy)
@@ -168,9 +169,11 @@ class ArmDaemon:
                                 self.scenario.timeline, self.scenario.path.duration_s)
         if self.status.state != prev.state:
             self._on_transition(prev)
-        out = self._control(t, q, qd, peer)
+            if self.status.state == State.WAIT_TRIGGER:
+                self.law.hold_posture(q)  # the grasp posture is the one to keep (2.45)/(2.46)
+        out = self._control(t, q, qd)
         await self.pucks.send_torques(out.tau)
-        self._rail_target = self._rail_position(q[0], out.rail_force)
+        self._rail_target = float(np.clip(out.rail_target, 0.0, self.scenario.rail.track_m))
         await self.ring.publish(PeerRecord(
             self.side, k, t, self.status.state, tuple(out.tool.ravel()), tuple(out.x.ravel()),
             self._trigger_at if self.leader else None))
@@ -192,16 +195,16 @@ class ArmDaemon:
         self.log.log(level, "%s: %s -> %s (%s)", self.side, prev.state.name, st.state.name, st.reason)
         self.notifier.status(f"{self.side}: {st.state.name.lower()} ({st.reason})")
 
-    def _desired(self, t: float) -> DesiredPose:
+    def _desired(self, t: float) -> DesiredMotion:
         st = self.status
-        assert self._home_object is not None
-        if st.state in (State.SAFE_HOLD, State.STOPPING) and self._last_desired is not None:
+        assert self._schedule is not None
+        if st.state in (State.SAFE_HOLD, State.STOPPING, *task.FINAL) and self._last_desired is not None:
             return self._last_desired.frozen()
-        d = desired_pose(self.scenario, st, t, self._home_object)
+        d = self._schedule.at(st, t)
         self._last_desired = d
         return d
 
-    def _control(self, t: float, q: Vector, qd: Vector, peer: PeerView | None) -> LawOutput:
+    def _control(self, t: float, q: Vector, qd: Vector) -> LawOutput:
         st = self.status
         d = self._desired(t)
         scale = 1.0
@@ -211,20 +214,12 @@ class ArmDaemon:
             scale = 0.0
         coop = st.state in (State.COOPERATIVE, State.HOLD) or (
             st.state in (State.SAFE_HOLD, State.STOPPING) and st.hold_from in (State.COOPERATIVE, State.HOLD))
-        peer_tool = None
-        if peer is not None and peer.age_s <= self.scenario.timeline.peer_timeout_s:
-            peer_tool = np.array(peer.record.tool).reshape(4, 4)
-        out = self.law.compute(LawInput(t, q, qd, d.pose, d.twist, coop, scale, self.gains, peer_tool))
+        out = self.law.compute(LawInput(t, q, qd, d.target, coop, scale, self.gains))
         if st.state in task.FINAL:
-            out = LawOutput(np.zeros(7), 0.0, out.tool, out.x, out.telemetry)
+            out = LawOutput(np.zeros(7), 0.0, float(q[0]), out.tool, out.x, out.telemetry)
         if not (np.all(np.isfinite(out.tau)) and np.isfinite(out.rail_force)):
             raise ControlError(f"{self.side}: non-finite command (tau={out.tau}, rail={out.rail_force})")
         return out
-
-    def _rail_position(self, d: float, force: float) -> float:
-        """(3.5): x = x_des - F/K_RTU, x_des being where the sled is now; clamped to the track."""
-        r = self.scenario.rail
-        return float(np.clip(d - force / r.stiffness, 0.0, r.track_m))
 
     def _record(self, tick: Tick, q: Vector, qd: Vector, out: LawOutput, *, rail_m: float,
                 peer_age: float) -> None:

@@ -12,6 +12,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from controller.object_pose import ObjectTarget
 from daemons.scenario import Gains
 from daemons.states import State
 
@@ -86,34 +87,38 @@ class Ring(Protocol):
         ...
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LawInput:
     """One cycle's input to the control law (see ``daemons.arm.control``)."""
 
     t: float
     q: Vector                  #: (8,) rail d, m, then joints 1-7, rad
     qd: Vector                 #: (8,)
-    x_des: Vector              #: desired object pose in {S}, (4, 4)
-    xd_des: Vector             #: desired object twist in {S}, (6,) linear then angular
+    target: ObjectTarget       #: desired object pose, twist, acceleration in {S}
     cooperative: bool          #: both arms share the object (else this arm alone, A.3)
     scale: float               #: 1 = full impedance; ramps to 0 on a graceful stop
     gains: Gains
-    peer_tool: Vector | None = None  #: the peer's tool pose in {S}, (4, 4), if fresh
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LawOutput:
     tau: Vector                #: (7,) joint torques, N·m
-    rail_force: float          #: N, along the rail
+    rail_force: float          #: N, along +d
+    rail_target: float         #: the rail position command of (3.5), m from home
     tool: Vector               #: this arm's tool pose in {S}, (4, 4)
     x: Vector                  #: object pose estimate in {S}, (4, 4)
-    telemetry: dict[str, Vector | float] = field(default_factory=dict)
-    #: e, ed, stiffness, f_stiff, f_obj, manip: (6,) each (see ``daemons.telemetry.ARM_CYCLE``)
+    telemetry: dict[str, Vector] = field(default_factory=dict)
+    #: x6, e, ed, stiffness, f_stiff, f_obj, manip: (6,) each (``daemons.telemetry.ARM_CYCLE``)
 
 
 class Law(Protocol):
     def compute(self, inp: LawInput) -> LawOutput: ...
 
     def home_object_pose(self, q: Vector) -> Vector:
-        """The object pose this arm would report at ``q`` (the start of its grasp-state path)."""
+        """The object pose (4, 4) this arm's own chain gives at ``q`` (8,): where its
+        grasp-state path starts."""
+        ...
+
+    def hold_posture(self, q: Vector) -> None:
+        """Keep posture ``q`` (8,) in the nullspace from now on (set points of (2.45)/(2.46))."""
         ...

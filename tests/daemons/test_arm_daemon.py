@@ -65,16 +65,21 @@ class FakeLaw:
 
     def __init__(self) -> None:
         self.inputs: list[LawInput] = []
+        self.postures = 0
 
     def compute(self, inp: LawInput) -> LawOutput:
         self.inputs.append(inp)
-        return LawOutput(np.full(7, inp.scale), 2.0, inp.x_des, inp.x_des,
+        pose = inp.target.pose
+        return LawOutput(np.full(7, inp.scale), 2.0, float(inp.q[0]) + 0.002, pose, pose,
                          {"e": np.zeros(6), "stiffness": np.array(inp.gains.k0)})
 
     def home_object_pose(self, q: Vector) -> Vector:
         out = np.eye(4)
         out[:3, 3] = [0.0, -0.5, 0.3]
         return out
+
+    def hold_posture(self, q: Vector) -> None:
+        self.postures += 1
 
 
 @dataclasses.dataclass
@@ -166,7 +171,7 @@ def test_a_dead_peer_stops_cooperative_motion_and_holds() -> None:
         assert cell.left.status.state == State.SAFE_HOLD
         assert "peer" in cell.left.status.reason
         held = cell.laws[0].inputs[-1]
-        assert np.all(held.xd_des == 0)  # frozen pose
+        assert np.all(held.target.twist == 0)  # frozen pose
         cell.left.request_stop()
         cell.right.request_stop()
         await task

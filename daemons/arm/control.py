@@ -1,0 +1,116 @@
+"""The control law of one arm: the scenario's gains on ``controller.law.compute`` (2.18).
+
+Two views of the same arm, both built once:
+
+* cooperative: this arm's block of W⁺ for both grasps ((2.11), or (4.10) with the scenario's
+  moment masks) and the modelled object M0, B0 -- the law of the cooperative trajectory;
+* alone (A.3, the grasp state): W of this grasp only, so W⁺ = W⁻¹ and the arm alone imposes
+  the impedance on its "virtual object", which has no mass yet (it is still on its stand).
+
+The nullspace set points (2.45)/(2.46) are this arm's own values when it starts and again when
+it reaches its grasp pose, so the redundancy springs hold the posture instead of pulling it
+somewhere the thesis never says. ``scale`` < 1 (a graceful stop) scales stiffness and damping
+together; at 0 only gravity and the modelled object are compensated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from controller import frames
+from controller.grasp import Grasp
+from controller.law import ArmState, CellArm, compute, estimate_object
+from controller.law import Gains as LawGains
+from controller.manipulability import conditioning
+from controller.nullspace import NullspaceGains
+from controller.object_model import ObjectParams
+from controller.rail import RailLimits, Side
+from controller.stiffness import ConstantStiffness, StiffnessLaw, TimeVaryingStiffness
+from daemons.arm.ports import LawInput, LawOutput, Vector
+from daemons.scenario import Gains, Scenario
+
+SIDES = {"left": (Side.LEFT, 0), "right": (Side.RIGHT, 1)}
+#: WAM joint of Φ2 (2.46): (2.48)'s 1 sits at the 6th of [d, q1..q7], i.e. q5 (0-based 4)
+PHI2_JOINT = 4
+
+
+def stiffness_law(g: Gains, scale: float = 1.0) -> StiffnessLaw:
+    """(2.27) from Fmax and ξ, or the constant K; ``scale`` multiplies the forces."""
+    if g.law == "constant":
+        assert g.k_const is not None
+        return ConstantStiffness(np.array(g.k_const) * scale)
+    assert g.f_max is not None and g.xi is not None
+    return TimeVaryingStiffness(np.array(g.f_max) * scale, np.array(g.xi))
+
+
+class ImpedanceLaw:
+    """The :class:`~daemons.arm.ports.Law` of one arm of a scenario's cell."""
+
+    def __init__(self, scenario: Scenario, side: str) -> None:
+        if scenario.kind != "cell":
+            raise ValueError(f"{scenario.name}: the arm law needs a cell scenario")
+        self.scenario, self.side = scenario, side
+        csd, index = SIDES[side]
+        obj = ObjectParams(scenario.object.mass, np.array(scenario.object.inertia),
+                           gravity=-scenario.gravity[2])
+        poses = tuple(np.array(g.pose) for g in scenario.grasps)
+        masks = tuple(g.moment_mask for g in scenario.grasps)
+        self.coop = CellArm(csd, index, Grasp(poses, moment_masks=masks), obj,  # type: ignore[arg-type]
+                            home_offset=scenario.rail.station_offset_m)
+        self.solo = CellArm(csd, 0, Grasp((poses[index],)), ObjectParams(0.0, np.zeros((3, 3))),
+                            wam=self.coop.wam, home_offset=scenario.rail.station_offset_m)
+        r = scenario.rail
+        self._rail_limits = RailLimits(0.0, r.track_m, r.boundary_zone_m, r.boundary_stiffness)
+        self._nullspace = NullspaceGains(k_offset=scenario.nullspace.k[0], k_joint=scenario.nullspace.k[1],
+                                         joint_index=PHI2_JOINT)
+        self._cache: tuple[Gains, float, bool, LawGains] | None = None
+
+    @staticmethod
+    def _state(q: Vector, qd: Vector) -> ArmState:
+        return ArmState(q[1:], qd[1:], float(q[0]), float(qd[0]))
+
+    def home_object_pose(self, q: Vector) -> Vector:
+        return np.asarray(estimate_object(self._state(q, np.zeros(8)), self.solo).pose)
+
+    def hold_posture(self, q: Vector) -> None:
+        """Take the nullspace set points from posture ``q`` (8,): Φ1 the tool's x in the base
+        frame (2.45), Φ2 the fifth joint (2.46)."""
+        tool = self.coop.wam.fk(q[1:])
+        self._nullspace = dataclasses.replace(
+            self._nullspace, offset_des=float(tool[0, 3]), joint_des=float(q[1 + PHI2_JOINT]))
+        self._cache = None
+
+    def _gains(self, g: Gains, scale: float, coop: bool) -> LawGains:
+        if self._cache is not None and self._cache[:3] == (g, scale, coop):
+            return self._cache[3]
+        law = LawGains(stiffness_law(g, scale), np.array(g.kv) * scale, model_object=coop,
+                       nullspace=self._nullspace, rail_limits=self._rail_limits,
+                       rail_stiffness=self.scenario.rail.stiffness)
+        self._cache = (g, scale, coop, law)
+        return law
+
+    def compute(self, inp: LawInput) -> LawOutput:
+        arm = self.coop if inp.cooperative else self.solo
+        state = self._state(inp.q, inp.qd)
+        cmd = compute(state, inp.target, self._gains(inp.gains, inp.scale, inp.cooperative), arm)
+        d = cmd.diagnostics
+        pose = d.used.pose
+        tool = pose @ frames.inverse(arm.tool_object.homogeneous)
+        j = self.coop.wam.jacobian(inp.q[1:])
+        tel = {
+            "x6": np.concatenate((pose[:3, 3], frames.matrix_rpy(pose[:3, :3]))),
+            "e": d.error, "ed": d.error_rate, "f_stiff": d.stiffness_force,
+            "stiffness": self._tangent(inp.gains, d.error, inp.scale),
+            "f_obj": d.object_wrench, "manip": conditioning(j).axis,
+        }
+        return LawOutput(cmd.tau, cmd.rail_force, cmd.rail_setpoint, tool, pose, tel)
+
+    @staticmethod
+    def _tangent(g: Gains, e: Vector, scale: float) -> Vector:
+        """The effective stiffness dF/de at the error (2.27): K0 exp(-|e|/ξ), or K."""
+        law = stiffness_law(g, scale)
+        if isinstance(law, TimeVaryingStiffness):
+            return law.tangent(e)
+        return np.asarray(law.k0, dtype=np.float64)
