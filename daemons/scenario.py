@@ -53,8 +53,9 @@ from daemons.scenario_parts import (
     read_rail,
     read_timeline,
 )
-from daemons.tables import Table, deep_merge, read_toml
+from daemons.tables import Table
 from wamcell.errors import ConfigError
+from wamcell.scenario_file import read_scenario_tables
 
 __all__ = [
     "AXES6", "PLANAR_AXES", "Arm", "Bar", "Checks", "Corner", "Environment", "Gains", "Grasp",
@@ -69,7 +70,7 @@ MAX_PERIOD_S = 0.01
 _TOP_KEYS = (
     "extends", "name", "title", "thesis", "kind", "period_s", "gravity", "axes", "object",
     "plant_object", "grasp", "path", "gains", "rail", "arm", "environment", "timeline",
-    "nullspace", "planar", "checks",
+    "nullspace", "planar", "checks", "plant",
 )
 
 
@@ -114,25 +115,12 @@ class Scenario:
         return math.ceil(self.duration_s / self.period_s - 1e-9)
 
 
-def _merged(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, object]:
-    path = path.resolve()
-    if path in seen:
-        chain = " -> ".join(p.name for p in (*seen, path))
-        raise ConfigError(f"{path}: extends loops ({chain})", source=str(path), key="extends")
-    data = read_toml(path)
-    parent = data.pop("extends", None)
-    if parent is None:
-        return data
-    if not isinstance(parent, str):
-        raise Table(data, str(path)).fail("extends", parent, "a file name (string)")
-    return deep_merge(_merged(path.parent / parent, (*seen, path)), data)
-
-
 def load(path: str | Path) -> Scenario:
     """Load and validate one scenario file (following ``extends``)."""
     path = Path(path)
-    top = Table(_merged(path), str(path))
+    top = Table(read_scenario_tables(path), str(path))
     top.check_keys(_TOP_KEYS)
+    # [plant] is the emulated cell's reality (seed, friction, ...): read by emulators.cell.
     kind = top.string("kind", "cell", choices=("cell", "planar"))
     axes = tuple(AXES6 if kind == "cell" else PLANAR_AXES)
     n = len(axes)

@@ -238,23 +238,27 @@ def read_arm(t: Table, side: str) -> Arm:
 
 @dataclass(frozen=True)
 class Corner:
-    """The corner of experiment 1: a floor (normal +z) and a wall (normal -y) meeting along x.
+    """The corner of experiment 1: a floor (normal +z) and a wall (normal -y) meeting along an
+    edge along {S}x (turned by ``yaw`` about z).
 
-    ``nominal`` is where the task believes the corner line lies; the real one is displaced by
-    ``offset`` and turned by ``rpy_offset`` (the "uncertain" corner). It pushes back with
-    ``stiffness``/``damping``; it is held by friction and slides once pushed harder than
-    ``breakaway`` N (the constant-stiffness run displaced it, 4.2.1), then resists with
-    ``sliding`` N.
+    ``nominal`` is where the task believes the edge lies; the real one is displaced by
+    ``offset`` and turned by ``yaw_offset`` (the "uncertain" corner). Each face pushes back with
+    ``stiffness``/``damping`` and Coulomb ``friction``. The corner is a block of ``block_mass``
+    kg on a table: it stays while the horizontal push is below ``static_friction`` times the
+    normal force on the table and slides with ``kinetic_friction`` beyond (the
+    constant-stiffness run displaced it, 4.2.1).
     """
 
     nominal: Vec
     offset: Vec
-    rpy_offset: Vec
-    length: float  #: m, along {S}x, centred on the nominal line
+    yaw_offset: float
+    length: float  #: m along the edge, centred on the nominal point
     stiffness: float
     damping: float
-    breakaway: float
-    sliding: float
+    friction: float
+    block_mass: float
+    static_friction: float
+    kinetic_friction: float
 
     @property
     def actual(self) -> Vec:
@@ -283,17 +287,19 @@ def read_environment(t: Table) -> Environment:
     corner = bar = None
     if t.has("corner"):
         c = t.table("corner")
-        c.check_keys(("nominal", "offset", "rpy_offset", "length", "stiffness", "damping", "breakaway",
-                      "sliding"))
-        breakaway = c.number("breakaway", lo=0.0, lo_open=True, unit="N")
+        c.check_keys(("nominal", "offset", "yaw_offset", "length", "stiffness", "damping", "friction",
+                      "block_mass", "static_friction", "kinetic_friction"))
+        static = c.number("static_friction", lo=0.0)
         corner = Corner(
             nominal=c.vector("nominal", 3, unit="m"), offset=c.vector("offset", 3, unit="m"),
-            rpy_offset=c.vector("rpy_offset", 3, (0.0, 0.0, 0.0), lo=-0.5, hi=0.5, unit="rad"),
+            yaw_offset=c.number("yaw_offset", 0.0, lo=-0.5, hi=0.5, unit="rad"),
             length=c.number("length", lo=0.0, lo_open=True, unit="m"),
             stiffness=c.number("stiffness", lo=0.0, lo_open=True, unit="N/m"),
             damping=c.number("damping", 0.0, lo=0.0, unit="N·s/m"),
-            breakaway=breakaway,
-            sliding=c.number("sliding", lo=0.0, hi=breakaway, unit="N"),
+            friction=c.number("friction", 0.3, lo=0.0),
+            block_mass=c.number("block_mass", lo=0.0, lo_open=True, unit="kg"),
+            static_friction=static,
+            kinetic_friction=c.number("kinetic_friction", lo=0.0, hi=static),
         )
     if t.has("bar"):
         b = t.table("bar")
@@ -350,18 +356,19 @@ class Planar:
     """The 2-D cell of 4.1.1: two RR arms whose bases are ``base_separation_m`` apart on {S}x."""
 
     link_m: Vec
-    link_mass_kg: Vec
+    link_mass_kg: float  #: each link a uniform rod of this mass (the thesis gives none)
     base_separation_m: float
-    object_stiffness: float  #: N/m, the virtual spring that keeps the object rigid (4.1.1)
 
 
 def read_planar(t: Table) -> Planar:
-    t.check_keys(("link_m", "link_mass_kg", "base_separation_m", "object_stiffness"))
+    t.check_keys(("link_m", "link_mass_kg", "base_separation_m"))
+    links = t.vector("link_m", 2, lo=0.0, lo_open=True, unit="m")
+    if links[0] != links[1]:
+        raise t.fail("link_m", list(links), "two equal lengths (the cell of 4.1.1)")
     return Planar(
-        link_m=t.vector("link_m", 2, lo=0.0, lo_open=True, unit="m"),
-        link_mass_kg=t.vector("link_mass_kg", 2, lo=0.0, lo_open=True, unit="kg"),
+        link_m=links,
+        link_mass_kg=t.number("link_mass_kg", lo=0.0, lo_open=True, unit="kg"),
         base_separation_m=t.number("base_separation_m", lo=0.0, lo_open=True, unit="m"),
-        object_stiffness=t.number("object_stiffness", lo=0.0, lo_open=True, unit="N/m"),
     )
 
 

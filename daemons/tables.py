@@ -9,35 +9,14 @@ into frozen dataclasses (STYLE 10), so a bad value never reaches the control loo
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from wamcell.errors import ConfigError
+from wamcell.scenario_file import deep_merge, read_toml
 
-
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse one TOML file; unreadable or malformed files raise ``ConfigError``."""
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read ({e.strerror})", source=str(path)) from e
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: not valid TOML ({e})", source=str(path)) from e
-
-
-def deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    """``base`` with ``over`` laid on top: tables merge key by key, anything else replaces."""
-    out = dict(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = deep_merge(out[k], v)
-        else:
-            out[k] = v
-    return out
+__all__ = ["Table", "deep_merge", "read_toml"]
 
 
 def _show(value: object) -> str:

@@ -4,8 +4,12 @@ Two views of the same arm, both built once:
 
 * cooperative: this arm's block of W⁺ for both grasps ((2.11), or (4.10) with the scenario's
   moment masks) and the modelled object M0, B0 -- the law of the cooperative trajectory;
-* alone (A.3, the grasp state): W of this grasp only, so W⁺ = W⁻¹ and the arm alone imposes
-  the impedance on its "virtual object", which has no mass yet (it is still on its stand).
+* alone (A.3, the grasp state): the arm alone follows the object path through its own grasp:
+  the desired tool pose is the desired object pose times ^O_T T, and the impedance acts at the
+  tool (W = I). The error is the same "object position" error the thesis uses, but measured at
+  the hand: at the object origin, 0.605 m away, the translational gains would act on the wrist
+  with that lever (the problem (4.10) addresses), which at a 2 ms period exceeds the stability
+  limit of the light wrist joints while they carry no object.
 
 The nullspace set points (2.45)/(2.46) are this arm's own values when it starts and again when
 it reaches its grasp pose, so the redundancy springs hold the posture instead of pulling it
@@ -26,6 +30,7 @@ from controller.law import Gains as LawGains
 from controller.manipulability import conditioning
 from controller.nullspace import NullspaceGains
 from controller.object_model import ObjectParams
+from controller.object_pose import ObjectTarget
 from controller.rail import RailLimits, Side
 from controller.stiffness import ConstantStiffness, StiffnessLaw, TimeVaryingStiffness
 from daemons.arm.ports import LawInput, LawOutput, Vector
@@ -59,8 +64,9 @@ class ImpedanceLaw:
         masks = tuple(g.moment_mask for g in scenario.grasps)
         self.coop = CellArm(csd, index, Grasp(poses, moment_masks=masks), obj,  # type: ignore[arg-type]
                             home_offset=scenario.rail.station_offset_m)
-        self.solo = CellArm(csd, 0, Grasp((poses[index],)), ObjectParams(0.0, np.zeros((3, 3))),
+        self.solo = CellArm(csd, 0, Grasp((np.eye(4),)), ObjectParams(0.0, np.zeros((3, 3))),
                             wam=self.coop.wam, home_offset=scenario.rail.station_offset_m)
+        self._object_tool = poses[index]
         r = scenario.rail
         self._rail_limits = RailLimits(0.0, r.track_m, r.boundary_zone_m, r.boundary_stiffness)
         self._nullspace = NullspaceGains(k_offset=scenario.nullspace.k[0], k_joint=scenario.nullspace.k[1],
@@ -72,7 +78,16 @@ class ImpedanceLaw:
         return ArmState(q[1:], qd[1:], float(q[0]), float(qd[0]))
 
     def home_object_pose(self, q: Vector) -> Vector:
-        return np.asarray(estimate_object(self._state(q, np.zeros(8)), self.solo).pose)
+        return np.asarray(estimate_object(self._state(q, np.zeros(8)), self.coop).pose)
+
+    def _tool_target(self, target: ObjectTarget) -> ObjectTarget:
+        """The object target moved to this arm's tool through the rigid grasp ^O_T T."""
+        pose = target.pose @ self._object_tool
+        r = pose[:3, 3] - target.pose[:3, 3]
+        w, alpha = target.twist[3:], target.accel[3:]
+        v = target.twist[:3] + np.cross(w, r)
+        a = target.accel[:3] + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
+        return ObjectTarget(pose, np.concatenate((v, w)), np.concatenate((a, alpha)))
 
     def hold_posture(self, q: Vector) -> None:
         """Take the nullspace set points from posture ``q`` (8,): Φ1 the tool's x in the base
@@ -93,11 +108,16 @@ class ImpedanceLaw:
 
     def compute(self, inp: LawInput) -> LawOutput:
         arm = self.coop if inp.cooperative else self.solo
+        target = inp.target if inp.cooperative else self._tool_target(inp.target)
         state = self._state(inp.q, inp.qd)
-        cmd = compute(state, inp.target, self._gains(inp.gains, inp.scale, inp.cooperative), arm)
+        cmd = compute(state, target, self._gains(inp.gains, inp.scale, inp.cooperative), arm)
         d = cmd.diagnostics
-        pose = d.used.pose
-        tool = pose @ frames.inverse(arm.tool_object.homogeneous)
+        if inp.cooperative:
+            pose = d.used.pose
+            tool = pose @ frames.inverse(self._object_tool)
+        else:
+            tool = d.used.pose
+            pose = tool @ frames.inverse(self._object_tool)
         j = self.coop.wam.jacobian(inp.q[1:])
         tel = {
             "x6": np.concatenate((pose[:3, 3], frames.matrix_rpy(pose[:3, :3]))),

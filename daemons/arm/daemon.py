@@ -24,6 +24,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -43,8 +44,8 @@ TRIGGER_LEAD_CYCLES = 10
 
 
 class Estimator:
-    """Positions → (q, q̇) for the 8 axes; the default differentiates (replaced by the Kalman
-    filter of B.2 where the controller provides it)."""
+    """Positions → (q, q̇) for the 8 axes by differences (tests); the daemon proper uses the
+    Kalman filter of B.2 (``daemons.arm.estimator``)."""
 
     def __init__(self) -> None:
         self._last: tuple[float, Vector] | None = None
@@ -56,6 +57,10 @@ class Estimator:
             qd = (q - self._last[1]) / (t - self._last[0])
         self._last = (t, q.copy())
         return q, qd
+
+
+class Estimating(Protocol):
+    def update(self, t: float, q: Vector) -> tuple[Vector, Vector]: ...
 
 
 @dataclass(frozen=True)
@@ -72,7 +77,7 @@ class ArmDaemon:
     """One arm's controller; build it with its parts, then ``await run()``."""
 
     def __init__(self, scenario: Scenario, side: str, *, clock: Clock, pucks: Pucks, rail: Rail,
-                 ring: Ring, law: Law, leader: bool, estimator: Estimator | None = None,
+                 ring: Ring, law: Law, leader: bool, estimator: Estimating | None = None,
                  telemetry: TelemetryWriter | None = None, notifier: Notifier | None = None,
                  log: logging.Logger | None = None) -> None:
         self.scenario, self.side, self.clock = scenario, side, clock
@@ -142,6 +147,9 @@ class ArmDaemon:
                 await self._cycle(tick)
             except WamcellError as e:
                 return await self._fault(str(e))
+            except Exception as e:  # a bug must still take the arm safe, and say why
+                self.log.exception("%s: unexpected error in the control cycle", self.side)
+                return await self._fault(f"internal error: {type(e).__name__}: {e}")
             self.notifier.watchdog(tick.wake)
         return await self._finish()
 

@@ -99,7 +99,7 @@ def _variant(tmp: Path, extra: str) -> Path:
      "grasp.left.pose", "det +1"),
     ("[grasp.left]\nmoment_mask = [0.5, 1, 1]", "grasp.left.moment_mask", "0 or 1"),
     ("[rail]\ninitial_pa = 900000", "rail.initial_pa", "integer in [0, "),
-    ("[environment.corner]\nsliding = 100.0", "environment.corner.sliding", "<= 60"),
+    ("[environment.corner]\nkinetic_friction = 0.9", "environment.corner.kinetic_friction", "<= 0.5"),
     ("[timeline]\napproach = 3.0", "timeline.approach", "one of the keys"),
     ("colour = \"red\"", "colour", "one of the keys"),
     ("[[path.segment]]\ngoal = [0, 0, 0]\nmove_s = 0", "path.segment[0].move_s", "> 0 s"),

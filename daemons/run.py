@@ -1,0 +1,228 @@
+"""``wamcell run [SCENARIO ...]``: run thesis experiments on the emulated cell and report them.
+
+With ``--sim`` (the default here) everything runs in this process on simulated time: the
+emulated cell (plant, grasp operator, devices) and both arm daemons, the daemons' ring in
+memory -- bit-identical on every run, faster than real time. ``--realtime`` starts the
+emulated cell and the two arm daemons as separate processes that meet over sockets
+(:mod:`daemons.realtime`).
+
+This module is the composition root of the emulated cell: the one place in ``daemons`` that
+names the emulators, and only to start them (here by module name, in the real-time mode as
+processes). The arm daemons themselves never see emulator code; they get ports.
+
+For each scenario ``--out DIR/NAME`` receives ``telemetry.mcap`` (per-cycle records of both
+arms and the plant's ground truth), the PNG plots of :mod:`daemons.report` and
+``summary.json``. With no scenario it runs the insertion with variable and with constant
+stiffness and prints the two side by side (the README's main command).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from daemons import report
+from daemons.arm.control import ImpedanceLaw
+from daemons.arm.daemon import ArmDaemon, Result
+from daemons.arm.estimator import KalmanEstimator
+from daemons.arm.memring import MemoryRing
+from daemons.planar import run_planar
+from daemons.scenario import Scenario, load_named
+from daemons.summary import check, summarize
+from daemons.telemetry import CELL_TRUTH, TelemetryWriter, read
+from wamcell.clock import SimClock, run_sim
+from wamcell.errors import WamcellError
+
+DEFAULT_PAIR = ("insertion", "insertion-constant")
+SIDES = (("left", "right"), ("right", "left"))
+#: module of the emulated cell, named here and imported only when a run starts
+CELL_MODULE = "emulators.cell"
+
+
+@dataclass
+class Outcome:
+    scenario: Scenario
+    out: Path
+    summary: dict[str, Any]
+    results: tuple[Result, ...] = ()
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+class Progress:
+    """One status line, rewritten in place on a terminal, every ``every`` s of run time."""
+
+    def __init__(self, name: str, *, every: float = 1.0, stream: Any = None) -> None:
+        self.name, self.every = name, every
+        self.stream = stream or sys.stdout
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._next = 0.0
+
+    def show(self, t: float, text: str, *, final: bool = False) -> None:
+        if t < self._next and not final:
+            return
+        self._next = t + self.every
+        line = f"{self.name}: t={t:6.2f} s  {text}"
+        if self.tty:
+            self.stream.write("\r\x1b[K" + line + ("\n" if final else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress) -> tuple[Result, ...]:
+    clock = SimClock()
+    cell = importlib.import_module(CELL_MODULE).SimCell(scenario.source, clock)
+    await cell.start()
+    ring = MemoryRing(clock)
+    tel.channel("/cell/truth", CELL_TRUTH)
+    arms = [ArmDaemon(scenario, side, clock=clock, pucks=cell.pucks[side], rail=cell.rails[side],
+                      ring=ring.node(side, other), law=ImpedanceLaw(scenario, side),
+                      leader=side == "left", estimator=KalmanEstimator(scenario), telemetry=tel,
+                      log=logging.getLogger(f"wamcell.arm.{side}"))
+            for side, other in SIDES]
+
+    async def watch() -> None:
+        t = clock.now()
+        while True:
+            rec = cell.truth_record()
+            tel.write("/cell/truth", rec["t"], rec)
+            states = " ".join(f"{a.side}={a.status.state.name.lower():<12}" for a in arms)
+            progress.show(rec["t"], f"{states} contact={rec['contact_force']:5.1f} N")
+            t += scenario.period_s
+            await clock.sleep_until(t)
+
+    watcher = asyncio.ensure_future(watch())
+    try:
+        results = await asyncio.gather(*(a.run() for a in arms))
+    finally:
+        watcher.cancel()
+        await asyncio.gather(watcher, return_exceptions=True)
+        await cell.stop()
+    progress.show(clock.now(), " ".join(f"{r.side}={r.state.name.lower()}" for r in results), final=True)
+    return tuple(results)
+
+
+def run_one(scenario: Scenario, out: Path, *, others: dict[str, dict[str, Any]] | None = None,
+            plots: bool = True) -> Outcome:
+    """Run one scenario on simulated time; write telemetry, plots and summary.json to ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    progress = Progress(scenario.name)
+    tel = TelemetryWriter(out / "telemetry.mcap")
+    tel.metadata("scenario", {"name": scenario.name, "law": scenario.gains.law,
+                              "thesis": scenario.thesis})
+    try:
+        if scenario.kind == "planar":
+            results: tuple[Result, ...] = (run_planar(scenario, tel, progress),)
+        else:
+            results = run_sim(_sim_cell(scenario, tel, progress))
+    finally:
+        tel.close()
+    data = read(out / "telemetry.mcap")
+    completed = all(r.completed for r in results)
+    reason = "; ".join(f"{r.side}: {r.reason}" for r in results if not r.completed)
+    duration = float(data["/left/cycle"]["t"][-1] - data["/left/cycle"]["t"][0]) if data else 0.0
+    summary = summarize(data, scenario, completed=completed, duration_s=duration,
+                        loops={r.side: r.loop for r in results}, reason=reason)
+    summary["checks"] = [vars(c) for c in check(summary, scenario, others)]
+    report.write_summary(out / "summary.json", summary)
+    if plots:
+        report.write_plots(out, data, scenario)
+    return Outcome(scenario, out, summary, results, data)
+
+
+def side_by_side(outcomes: Sequence[Outcome]) -> str:
+    """The comparison table the README shows."""
+    names = [o.scenario.name for o in outcomes]
+    rows = [("", *names), ("stiffness law", *(o.scenario.gains.law for o in outcomes))]
+    keys = [("completed", "completed"), ("duration_s", "duration (s)"), ("cycles", "cycles"),
+            ("missed_cycles", "missed cycles"), ("peak_contact_force_N", "peak contact force (N)"),
+            ("max_internal_force_N", "max internal force (N)")]
+    for key, label in keys:
+        rows.append((label, *(_fmt(o.summary.get(key)) for o in outcomes)))
+    for axis in outcomes[0].scenario.axes:
+        rows.append((f"peak stiffness force {axis}", *(_fmt(o.summary["peak_stiffness_force"][axis])
+                                                      for o in outcomes)))
+    for axis in outcomes[0].scenario.axes[:3]:
+        rows.append((f"max tracking error {axis} (m)", *(_fmt(o.summary["max_tracking_error"][axis])
+                                                         for o in outcomes)))
+    for o in outcomes:
+        for c in o.summary["checks"]:
+            verdict = "ok" if c["ok"] else "FAILED"
+            rows.append((f"{o.scenario.name}: {c['claim']}", verdict, c["detail"])[:len(rows[0])])
+    widths = [max(len(str(r[i])) for r in rows if i < len(r)) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=False)) for r in rows)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool) or v is None:
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="wamcell run", description=__doc__.splitlines()[0])
+    ap.add_argument("scenarios", nargs="*", metavar="SCENARIO",
+                    help="scenario names (scenarios/NAME.toml) or .toml paths; default: insertion "
+                         "with variable and with constant stiffness")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--sim", action="store_true", default=True,
+                      help="one process on simulated time (default)")
+    mode.add_argument("--realtime", action="store_true",
+                      help="emulators and both arm daemons as separate processes, in real time")
+    ap.add_argument("--out", type=Path, default=Path("wamcell-out"),
+                    help="output folder (default %(default)s)")
+    ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log the daemons' transitions")
+    return ap.parse_args(list(argv))
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(sys.argv[1:] if argv is None else argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, stream=sys.stdout,
+                        format="%(levelname)s %(name)s: %(message)s")
+    names = args.scenarios or list(DEFAULT_PAIR)
+    try:
+        scenarios = [load_named(n) for n in names]
+        if args.realtime:
+            from daemons.realtime import run_realtime
+
+            return run_realtime(scenarios, args.out)
+        outcomes: list[Outcome] = []
+        done: dict[str, dict[str, Any]] = {}
+        for sc in scenarios:
+            o = run_one(sc, args.out / sc.name, others=done, plots=not args.no_plots)
+            done[sc.name] = o.summary
+            outcomes.append(o)
+    except WamcellError as e:
+        print(f"wamcell run: {e}", file=sys.stderr)
+        return 2
+    _recheck(outcomes, done)
+    if len(outcomes) > 1 and not args.no_plots:
+        by_name = {o.scenario.name: (o.data, o.scenario) for o in outcomes if o.scenario.kind == "cell"}
+        if len(by_name) > 1:
+            report.write_comparison(args.out / "constant_vs_variable.png", by_name)
+    print(side_by_side(outcomes))
+    print(f"\nwritten to {args.out}/")
+    ok = all(c["ok"] for o in outcomes for c in o.summary["checks"])
+    return 0 if ok else 1
+
+
+def _recheck(outcomes: Sequence[Outcome], done: dict[str, dict[str, Any]]) -> None:
+    """Comparisons against runs made later in the same invocation (order-independent)."""
+    for o in outcomes:
+        if o.scenario.checks.harder_than in done:
+            o.summary["checks"] = [vars(c) for c in check(o.summary, o.scenario, done)]
+            report.write_summary(o.out / "summary.json", o.summary)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
