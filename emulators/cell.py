@@ -14,8 +14,8 @@ arm daemons share the experiment, never code. :func:`plant_config` maps the scen
   servo at the Galil's TM sample time with the SP/AC limits of the scenario;
 * **ground truth** for the reports (:meth:`SimCell.truth_record`).
 
-The arms start at a pre-grasp posture ``pregrasp_m`` behind their grasp poses (along the tool's
-approach axis), so each arm goes to its grasp pose on its own before the trigger.
+The arms start at a pre-grasp posture, their tools ``pregrasp`` above their grasp poses, so each
+arm goes to its grasp pose on its own before the trigger (A.3).
 """
 
 from __future__ import annotations
@@ -114,17 +114,18 @@ def plant_config(tables: Mapping[str, Any]) -> PlantConfig:
         grasp=GraspConfig(stand_pose=stand), corner=corner, bar=bar)
 
 
-def pregrasp_postures(cfg: PlantConfig, distance: float) -> PlantConfig:
-    """``cfg`` with each arm starting ``distance`` m back from its grasp along the tool's z."""
+def pregrasp_postures(cfg: PlantConfig, offset: tuple[float, float, float]) -> PlantConfig:
+    """``cfg`` with each arm starting with its tool ``offset`` (m, {S}) away from its grasp pose
+    (above it by default: the hands come down onto the pipe on its stand)."""
     cell = cell_model(cfg)
     setups = []
     for i, setup in enumerate((cfg.left, cfg.right)):
         layout = cell.arms[i]
         q = np.array(pin.neutral(cell.model), dtype=np.float64)
         q[layout.rail_q] = setup.rail.initial_position
-        back = np.eye(4)
-        back[2, 3] = -distance
-        target = pin.SE3(pose_matrix(cfg.grasp.stand_pose) @ pose_matrix(cfg.object.grasps[i]) @ back)
+        grasp = pose_matrix(cfg.grasp.stand_pose) @ pose_matrix(cfg.object.grasps[i])
+        grasp[:3, 3] += offset
+        target = pin.SE3(grasp)
         qa = reach(cell.model, layout, q, target, IK_SEEDS)
         setups.append(replace(setup, q0=tuple(float(x) for x in qa[layout.q_slice])))
     return replace(cfg, left=setups[0], right=setups[1])
@@ -132,7 +133,7 @@ def pregrasp_postures(cfg: PlantConfig, distance: float) -> PlantConfig:
 
 @dataclass(frozen=True)
 class CellOptions:
-    pregrasp_m: float = 0.1      #: start this far behind the grasp pose, m
+    pregrasp: tuple[float, float, float] = (0.0, 0.0, 0.1)  #: start offset from the grasp, m, {S}
     grasp_within_m: float = 0.01  #: a hand closes within this of its grasp pose ...
     grasp_below: float = 0.02    #: ... once every joint is slower than this, rad/s
     servo_period_s: float = 0.001  #: the Galil's TM sample time
@@ -149,7 +150,7 @@ class SimCell:
             raise ConfigError(f"{scenario}: SimCell builds the two-WAM cell, not {self.tables['kind']!r}")
         self.options = options or CellOptions()
         self.clock = clock
-        self.config = pregrasp_postures(plant_config(self.tables), self.options.pregrasp_m)
+        self.config = pregrasp_postures(plant_config(self.tables), self.options.pregrasp)
         self.plant = Plant(cell_model(self.config), self.config)
         self.rails = {s: DirectRail(self, i) for i, s in enumerate(SIDES)}
         self.pucks = {s: DirectPucks(self, i) for i, s in enumerate(SIDES)}
