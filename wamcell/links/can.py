@@ -200,6 +200,16 @@ class PythonCanLink:
         self.bus.shutdown()
 
 
+def kernel_has_can() -> bool:
+    """Whether this Python and kernel can open a raw CAN socket (AF_CAN)."""
+    try:
+        sock = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    except (AttributeError, OSError):
+        return False
+    sock.close()
+    return True
+
+
 def _foreign(msg: can.Message) -> bool:
     """A frame the WAM never uses (extended id, remote, CAN-FD)."""
     return bool(msg.is_extended_id or msg.is_remote_frame or msg.is_fd or msg.dlc > 8
@@ -227,7 +237,7 @@ def parse_can_url(url: str) -> tuple[str, dict[str, Any]]:
 
     if parts.scheme in ("socketcan", "virtual"):
         channel = parts.netloc or parts.path.lstrip("/")
-        if not channel or "/" in channel or query:
+        if not channel or "/" in channel or (parts.netloc and parts.path) or query:
             raise bad(f"{parts.scheme}://CHANNEL (e.g. {parts.scheme}://can0)")
         return parts.scheme, {"channel": channel}
     if parts.scheme == "socketcand":
@@ -254,8 +264,8 @@ async def open_can(url: str, *, rx_capacity: int | None = None,
     if interface == "socketcand":
         # python-can retries a refused connect for 10 s; one probe gives a prompt, clear error.
         await _probe_tcp(url, kwargs["host"], kwargs["port"], connect_timeout)
-    if interface == "socketcan" and not hasattr(socket, "AF_CAN"):
-        raise LinkError(f"{url}: this kernel has no AF_CAN (SocketCAN)")
+    if interface == "socketcan" and not kernel_has_can():
+        raise LinkError(f"{url}: kernel has no AF_CAN (SocketCAN)")
     try:
         # Constructors block (TCP connect and handshake), so they run off the loop.
         bus = await asyncio.wait_for(
