@@ -5,13 +5,21 @@ from __future__ import annotations
 import asyncio
 import itertools
 import socket
+import threading
 
 import can
 import pytest
 
 from wamcell.errors import BusOff, ConfigError, LinkClosed, LinkError, LinkTimeout
 from wamcell.links.base import CanLink
-from wamcell.links.can import CanErrorFrame, describe_error_frame, kernel_has_can, open_can, parse_can_url
+from wamcell.links.can import (
+    CanErrorFrame,
+    PythonCanLink,
+    describe_error_frame,
+    kernel_has_can,
+    open_can,
+    parse_can_url,
+)
 from wamcell.links.socketcand_server import SocketcandServer
 from wamcell.protocols.frame import CanFrame
 
@@ -198,3 +206,66 @@ async def test_wrong_channel_is_link_error() -> None:
 async def test_socketcan_without_kernel_support() -> None:
     with pytest.raises(LinkError, match="AF_CAN"):
         await open_can("socketcan://vcan0")
+
+
+class SocketpairBus(can.BusABC):
+    """A python-can bus with a real file descriptor (as socketcan has), so PythonCanLink takes
+    its add_reader path; each 'frame' is 11 bytes on a socketpair: id (2), dlc (1), data (8)."""
+
+    def __init__(self, sock: socket.socket) -> None:
+        self.sock = sock
+        self.sock.setblocking(False)
+        super().__init__(channel="pair")
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        try:
+            raw = self.sock.recv(11)
+        except BlockingIOError:
+            return None, False
+        if not raw:
+            raise can.CanOperationError("peer gone")
+        n = raw[2]
+        return can.Message(arbitration_id=int.from_bytes(raw[:2], "big"), data=raw[3:3 + n],
+                           is_extended_id=False), False
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        head = msg.arbitration_id.to_bytes(2, "big") + bytes([msg.dlc])
+        self.sock.send(head + bytes(msg.data).ljust(8, b"\0"))
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        self.sock.close()
+
+
+async def test_file_descriptor_path_without_a_thread() -> None:
+    left, right = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    threads = threading.active_count()
+    a = PythonCanLink(SocketpairBus(left), "a")
+    b = PythonCanLink(SocketpairBus(right), "b")
+    assert threading.active_count() == threads  # no reader thread
+    await a.send(CanFrame(0x123, b"\x01\x02"))
+    assert await b.recv(timeout=5) == CanFrame(0x123, b"\x01\x02")
+    await b.send(CanFrame(0x404, b"\x30"))
+    assert await a.recv(timeout=5) == CanFrame(0x404, b"\x30")
+    await b.aclose()  # the other end goes: a's receive fails as a LinkError
+    with pytest.raises(LinkError, match="receive failed"):
+        await a.recv(timeout=5)
+    await a.aclose()
+
+
+async def test_bridge_joins_two_buses() -> None:
+    from wamcell.links.bridge import bridge
+    from wamcell.links.memory import MemoryBus
+    left, right = MemoryBus("left"), MemoryBus("right")
+    host, dev = left.attach("host"), right.attach("dev")
+    task = asyncio.create_task(bridge(left.attach("bridge"), right.attach("bridge")))
+    await host.send(CanFrame(0x404, b"\x30"))
+    assert await dev.recv(timeout=5) == CanFrame(0x404, b"\x30")
+    await dev.send(CanFrame(0x423, b"\x80\x00\x00"))
+    assert await host.recv(timeout=5) == CanFrame(0x423, b"\x80\x00\x00")
+    await right.aclose()  # one side closing ends the bridge quietly
+    await asyncio.wait_for(task, 5)
+    await left.aclose()
