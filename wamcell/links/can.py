@@ -13,9 +13,10 @@ failing to open a well-formed one (no such interface, connection refused, handsh
 :class:`~wamcell.errors.LinkError`. python-can's ``udp_multicast`` is never used.
 
 One adapter, :class:`PythonCanLink`, wraps any ``can.BusABC``. Receiving: if the bus has a
-file descriptor (socketcan) it is watched with ``loop.add_reader`` -- no thread; otherwise a
-reader thread calls ``bus.recv`` and hands each message to the loop with
-``call_soon_threadsafe`` (STYLE 12). Sending calls ``bus.send`` on the loop thread: a write
+file descriptor (socketcan; socketcand's TCP socket) it is watched with ``loop.add_reader``
+-- no thread, no hop between threads (≈70 µs less round trip, benchmarks/socketcand_rtt.py);
+otherwise (virtual) a reader thread calls ``bus.recv`` and hands each message to the loop
+with ``call_soon_threadsafe`` (STYLE 12). Sending calls ``bus.send`` on the loop thread: a write
 into a kernel socket buffer (µs); a full buffer waits at most ``send_timeout`` (socketcan)
 and then raises ``LinkError``.
 
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import select
 import socket
 import threading
@@ -90,13 +92,17 @@ class PythonCanLink:
     """A :class:`~wamcell.links.base.CanLink` over one ``can.BusABC`` (see module docstring).
 
     Construct it on the event loop that will use it; it owns ``bus`` and shuts it down in
-    ``aclose``. ``close_check`` (called in the reader thread after an idle poll) returns
-    ``True`` when the transport under the bus has gone -- python-can's socketcand client
-    never reports a closed server on its own.
+    ``aclose``. ``fd`` overrides ``bus.fileno()`` (python-can's socketcand client has a
+    socket but no ``fileno``); with a descriptor, ``bus.recv(0)`` is drained whenever it is
+    readable -- ``recv`` also empties the bus's own buffer of already-parsed messages.
+    ``close_check`` (called after a read that produced nothing) returns ``True`` when the
+    transport under the bus has gone -- python-can's socketcand client never reports a
+    closed server on its own.
     """
 
     def __init__(self, bus: can.BusABC, name: str, *, rx_capacity: int | None = None,
-                 send_timeout: float = 0.005, close_check: Callable[[], bool] | None = None) -> None:
+                 send_timeout: float = 0.005, close_check: Callable[[], bool] | None = None,
+                 fd: int | None = None) -> None:
         self.bus = bus
         self.name = name
         self.send_timeout = send_timeout
@@ -107,7 +113,7 @@ class PythonCanLink:
         self._closed = False
         self._close_check = close_check
         self._thread: threading.Thread | None = None
-        self._fd = _fileno(bus)
+        self._fd = fd if fd is not None else _fileno(bus)
         if self._fd is not None:
             self._loop.add_reader(self._fd, self._drain_fd)
         else:
@@ -135,12 +141,18 @@ class PythonCanLink:
             self.inbox.push(CanFrame(msg.arbitration_id, bytes(msg.data), msg.timestamp))
 
     def _drain_fd(self) -> None:
+        end: LinkError | None = None
         try:
             while (msg := self.bus.recv(0)) is not None:
                 self._on_message(msg)
         except (can.CanError, OSError, ValueError) as exc:
+            end = LinkError(f"{self.name}: receive failed: {exc}")
+        else:
+            if self._close_check is not None and self._close_check():
+                end = LinkClosed(f"{self.name}: the server closed the connection")
+        if end is not None:
             self._loop.remove_reader(self._fd)  # type: ignore[arg-type]
-            self.inbox.end(LinkError(f"{self.name}: receive failed: {exc}"))
+            self.inbox.end(end)
 
     # -- receive (reader thread)
     def _reader(self) -> None:
@@ -260,7 +272,6 @@ async def open_can(url: str, *, rx_capacity: int | None = None,
     Raises ``ConfigError`` for a malformed URL, ``LinkError`` if it cannot be opened.
     """
     interface, kwargs = parse_can_url(url)
-    close_check = None
     if interface == "socketcand":
         # python-can retries a refused connect for 10 s; one probe gives a prompt, clear error.
         await _probe_tcp(url, kwargs["host"], kwargs["port"], connect_timeout)
@@ -275,8 +286,12 @@ async def open_can(url: str, *, rx_capacity: int | None = None,
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         raise LinkError(f"{url}: cannot open: {exc}") from exc
     if interface == "socketcand":
-        close_check = _socketcand_eof_check(bus)
-    return PythonCanLink(bus, url, rx_capacity=rx_capacity, close_check=close_check)
+        _quiet_socketcand_log()
+        sock = getattr(bus, "_SocketCanDaemonBus__socket", None)
+        if isinstance(sock, socket.socket):
+            return PythonCanLink(bus, url, rx_capacity=rx_capacity, fd=sock.fileno(),
+                                 close_check=_socketcand_eof_check(sock))
+    return PythonCanLink(bus, url, rx_capacity=rx_capacity)
 
 
 async def _probe_tcp(url: str, host: str, port: int, timeout: float) -> None:
@@ -289,15 +304,13 @@ async def _probe_tcp(url: str, host: str, port: int, timeout: float) -> None:
         await writer.wait_closed()
 
 
-def _socketcand_eof_check(bus: can.BusABC) -> Callable[[], bool] | None:
-    """A reader-thread check that the socketcand server has closed the TCP connection.
+def _socketcand_eof_check(sock: socket.socket) -> Callable[[], bool]:
+    """A check that the socketcand server has closed the TCP connection.
 
-    python-can's client keeps its socket private (``_SocketCanDaemonBus__socket``) and treats
-    end-of-stream as "no message", so without this a dead server looks like a quiet bus.
+    python-can's client keeps its socket private (``_SocketCanDaemonBus__socket``; we use it
+    for the loop's reader too) and treats end-of-stream as "no message", so without this a
+    dead server would look like a quiet bus -- and a readable socket that yields nothing.
     """
-    sock = getattr(bus, "_SocketCanDaemonBus__socket", None)
-    if not isinstance(sock, socket.socket):
-        return None
 
     def closed() -> bool:
         try:
@@ -307,3 +320,17 @@ def _socketcand_eof_check(bus: can.BusABC) -> Callable[[], bool] | None:
             return True
 
     return closed
+
+
+class _DropIncomplete(logging.Filter):
+    """python-can's socketcand client logs a WARNING whenever one TCP read ends inside an
+    element -- routine at 10,000 frames/s, not a problem; drop just those records."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "incomplete message" not in record.getMessage()
+
+
+def _quiet_socketcand_log() -> None:
+    logger = logging.getLogger("can.interfaces.socketcand.socketcand")
+    if not any(isinstance(f, _DropIncomplete) for f in logger.filters):
+        logger.addFilter(_DropIncomplete())

@@ -24,11 +24,13 @@ import asyncio
 import contextlib
 import logging
 import socket
+import sys
 import time
 
 from wamcell.errors import LinkClosed, LinkError, ProtocolError
 from wamcell.links.memory import MemoryBus, MemoryCanLink
 from wamcell.protocols import socketcand as sc
+from wamcell.protocols.frame import CanFrame
 
 log = logging.getLogger(__name__)
 
@@ -283,3 +285,53 @@ class _Session:
         else:
             self.writer.close()  # flushes what is buffered (e.g. the last error reply)
 
+
+
+async def serve(host: str, port: int, channel: str, echo: bool = False) -> None:
+    """Run a server until cancelled; print its URL once listening (the readiness signal).
+
+    ``echo`` attaches a device answering every frame with the same data on id + 1 (mod
+    0x800) -- a round-trip partner for benchmarks.
+    """
+    async with SocketcandServer(host, port, channel) as server:
+        tasks = []
+        if echo:
+            device = server.attach("echo")
+
+            async def answer() -> None:
+                async for frame in device:
+                    await device.send(CanFrame((frame.can_id + 1) & 0x7FF, frame.data))
+
+            tasks.append(asyncio.create_task(answer()))
+        print(server.url, flush=True)
+        try:
+            await asyncio.Event().wait()
+        finally:
+            for task in tasks:
+                task.cancel()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m wamcell.links.socketcand_server [--port N] [--channel can0] [--echo]``:
+    a bus hub for python-can socketcand clients (never a discovery beacon)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m wamcell.links.socketcand_server",
+                                     description=main.__doc__)
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=0, help="TCP port (0: any free one; default)")
+    parser.add_argument("--channel", default="can0")
+    parser.add_argument("--echo", action="store_true", help="attach an echo device (id + 1)")
+    args = parser.parse_args(argv)
+    try:
+        asyncio.run(serve(args.host, args.port, args.channel, args.echo))
+    except KeyboardInterrupt:
+        return 0
+    except LinkError as exc:
+        print(f"socketcand server: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
