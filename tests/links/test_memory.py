@@ -245,3 +245,14 @@ async def test_stream_close_wakes_reader() -> None:
     with pytest.raises(LinkClosed):
         await pending
     await a.aclose()
+
+
+def test_package_exports_resolve() -> None:
+    from wamcell import links
+    from wamcell.links.can import open_can
+
+    assert links.open_can is open_can and links.MemoryBus is MemoryBus
+    assert sorted(links.__all__) == sorted(links._WHERE)
+    assert set(links.__all__) >= {"open_can", "open_stream", "SocketcandServer", "memory_stream_pair"}
+    with pytest.raises(AttributeError):
+        _ = links.nothing_here

@@ -123,7 +123,7 @@ async def test_pty_both_ways(tmp_path: pathlib.Path) -> None:
     link = tmp_path / "galil-left"
     master, slave_path = open_pty(link)
     assert os.readlink(link) == slave_path
-    host = await open_stream(str(link))  # the daemon side, through pyserial
+    host = await open_stream(f"pty://{link}")  # the daemon side, through pyserial
     assert isinstance(host, FdStream)
     await host.write(b"TPX\r")
     assert await read_until(master, b"\r") == b"TPX\r"  # raw: no echo, no CR->LF
@@ -202,6 +202,7 @@ async def test_missing_device_is_link_error(tmp_path: pathlib.Path) -> None:
 @pytest.mark.parametrize(("url", "parsed"), [
     ("tcp://127.0.0.1:23", ("tcp", {"host": "127.0.0.1", "port": 23})),
     ("/dev/ttyUSB0", ("path", {"path": "/dev/ttyUSB0", "baud": 115200, "rtscts": False})),
+    ("pty:///tmp/galil-left", ("path", {"path": "/tmp/galil-left", "baud": 115200, "rtscts": False})),
     ("serial:///dev/ttyS1?baud=19200&rtscts=1",
      ("path", {"path": "/dev/ttyS1", "baud": 19200, "rtscts": True})),
 ])
@@ -212,6 +213,7 @@ def test_parse_urls(url: str, parsed: tuple[str, dict[str, object]]) -> None:
 @pytest.mark.parametrize("url", [
     "", "tcp://127.0.0.1", "tcp://:23", "tcp://h:x", "tcp://h:23/path", "udp://h:1",
     "serial://", "serial:///dev/x?baud=fast", "serial:///dev/x?parity=E", "serial://host/dev/x",
+    "pty://", "pty:///x?baud=1",
 ])
 async def test_bad_urls_are_config_errors(url: str) -> None:
     with pytest.raises(ConfigError, match="stream URL"):

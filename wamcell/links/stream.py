@@ -4,6 +4,7 @@
 
     tcp://192.168.1.10:23            TCP (asyncio; TCP_NODELAY is asyncio's default)
     serial:///dev/ttyUSB0?baud=115200&rtscts=1
+    pty:///tmp/galil-left            the same as the bare path (a pty slave, e.g. an emulator's)
     /dev/ttyUSB0, /tmp/galil-left    a path: a tty (serial port, pty slave) is configured with
                                      pyserial (raw, 8N1, ``baud`` default 115200 as gclib,
                                      galil reference §2.3); any other character device
@@ -234,7 +235,7 @@ def parse_stream_url(url: str) -> tuple[str, dict[str, object]]:
     """``url`` -> ("tcp", {host, port}) or ("path", {path, baud, rtscts}). Raises ``ConfigError``."""
     if "://" not in url:
         if not url:
-            raise _bad(url, "tcp://HOST:PORT, serial://PATH or a device path")
+            raise _bad(url, "tcp://HOST:PORT, serial://PATH, pty://PATH or a device path")
         return "path", {"path": url, "baud": DEFAULT_BAUD, "rtscts": False}
     parts = urllib.parse.urlsplit(url)
     if parts.scheme == "tcp":
@@ -245,13 +246,15 @@ def parse_stream_url(url: str) -> tuple[str, dict[str, object]]:
         if not host or port is None or parts.path not in ("", "/") or parts.query:
             raise _bad(url, "tcp://HOST:PORT (e.g. tcp://127.0.0.1:23)")
         return "tcp", {"host": host, "port": port}
+    if parts.scheme == "pty" and not parts.netloc and parts.path and not parts.query:
+        return "path", {"path": parts.path, "baud": DEFAULT_BAUD, "rtscts": False}  # pty:///tmp/galil
     if parts.scheme == "serial":
         query = dict(urllib.parse.parse_qsl(parts.query))
         baud_text, rtscts = query.pop("baud", str(DEFAULT_BAUD)), query.pop("rtscts", "0")
         if parts.netloc or not parts.path or query or not baud_text.isdigit() or rtscts not in ("0", "1"):
             raise _bad(url, "serial:///DEVICE[?baud=N&rtscts=0|1] (e.g. serial:///dev/ttyUSB0?baud=115200)")
         return "path", {"path": parts.path, "baud": int(baud_text), "rtscts": rtscts == "1"}
-    raise _bad(url, "tcp://HOST:PORT, serial://PATH or a device path")
+    raise _bad(url, "tcp://HOST:PORT, serial://PATH, pty://PATH or a device path")
 
 
 async def open_stream(url: str, *, timeout: float = 5.0) -> AsyncioStream | FdStream:
