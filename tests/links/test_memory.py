@@ -256,3 +256,23 @@ def test_package_exports_resolve() -> None:
     assert set(links.__all__) >= {"open_can", "open_stream", "SocketcandServer", "memory_stream_pair"}
     with pytest.raises(AttributeError):
         _ = links.nothing_here
+
+
+async def test_fault_hook_drops_duplicates_and_corrupts() -> None:
+    def fault(frame: CanFrame, sender: str) -> tuple[CanFrame, ...]:
+        if sender != "puck3":
+            return (frame,)
+        return {0: (), 1: (frame, frame)}.get(frame.data[0], (CanFrame(frame.can_id, b"\xff"),))
+
+    bus = MemoryBus(fault=fault)
+    host, puck = bus.attach("host"), bus.attach("puck3")
+    seen: list[str] = []
+    bus.add_tap(lambda fr, who: seen.append(str(fr)))
+    for b in (0, 1, 2):
+        await puck.send(f(0x463, bytes([b])))
+    await host.send(f(0x404, b"\x00"))  # other senders untouched
+    got = [await host.recv(0) for _ in range(3)]
+    assert got == [f(0x463, b"\x01"), f(0x463, b"\x01"), f(0x463, b"\xff")]
+    assert await puck.recv(0) == f(0x404, b"\x00")
+    assert seen == ["463#01", "463#01", "463#FF", "404#00"]
+    await bus.aclose()

@@ -12,6 +12,8 @@
 * Taps: ``bus.add_tap(fn)`` calls ``fn(frame, sender_name)`` for every frame at delivery, so a
   logger or an emulator's timing/fault model can observe all traffic (a frame a tap sees has
   its delivery timestamp). A plain observer link is just another ``attach()``.
+* Faults: ``MemoryBus(fault=fn)`` lets ``fn(frame, sender)`` drop, duplicate or corrupt
+  each frame before anyone (taps included) sees it.
 * :func:`memory_stream_pair` -- two connected in-memory :class:`~wamcell.links.base.ByteStream`
   ends (the Galil link of one-process tests).
 """
@@ -19,7 +21,7 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Sequence
 
 from wamcell.errors import LinkClosed, LinkTimeout
 from wamcell.links.inbox import FrameInbox
@@ -27,6 +29,10 @@ from wamcell.protocols.frame import CanFrame
 
 #: ``fn(frame, sender_name)`` called once per frame at delivery.
 Tap = Callable[[CanFrame, str], None]
+#: ``fn(frame, sender_name) -> frames to deliver instead``: ``()`` drops, ``(f, f)``
+#: duplicates, a changed frame corrupts (STYLE 7). Reordering and delay belong to the device
+#: or to a task that holds frames back; the bus keeps its one order.
+Fault = Callable[[CanFrame, str], Sequence[CanFrame]]
 
 
 def frame_bits(frame: CanFrame, *, stuffing: bool = False) -> int:
@@ -44,12 +50,13 @@ class MemoryBus:
 
     ``clock`` returns the current time in s for timestamps (default: the running loop's
     ``time()``). ``rx_capacity`` bounds each node's receive queue (oldest dropped, counted
-    in ``link.overruns``). ``bit_rate`` (bit/s) turns on the wire-time model.
+    in ``link.overruns``). ``bit_rate`` (bit/s) turns on the wire-time model. ``fault``
+    rewrites each frame into what is delivered (see :data:`Fault`).
     """
 
     def __init__(self, name: str = "memory", *, clock: Callable[[], float] | None = None,
                  rx_capacity: int | None = None, bit_rate: float | None = None,
-                 stuffing: bool = False) -> None:
+                 stuffing: bool = False, fault: Fault | None = None) -> None:
         if bit_rate is not None and bit_rate <= 0:
             raise ValueError(f"bit_rate must be > 0 bit/s, got {bit_rate}")
         self.name = name
@@ -57,6 +64,7 @@ class MemoryBus:
         self.bit_rate = bit_rate
         self.stuffing = stuffing
         self._clock = clock
+        self.fault = fault
         self._nodes: list[MemoryCanLink] = []
         self._taps: list[Tap] = []
         self._pending: list[tuple[int, int, CanFrame, MemoryCanLink, asyncio.Future[None]]] = []
@@ -128,13 +136,16 @@ class MemoryBus:
         self._start_next()
 
     def _deliver(self, sender: MemoryCanLink, frame: CanFrame) -> None:
-        stamped = CanFrame(frame.can_id, frame.data, self.now())
         self.frames_sent += 1
-        for node in self._nodes:
-            if node is not sender:
-                node.inbox.push(stamped)
-        for tap in list(self._taps):
-            tap(stamped, sender.name)
+        frames = [frame] if self.fault is None else self.fault(frame, sender.name)
+        now = self.now()
+        for sent in frames:
+            stamped = CanFrame(sent.can_id, sent.data, now)
+            for node in self._nodes:
+                if node is not sender:
+                    node.inbox.push(stamped)
+            for tap in list(self._taps):
+                tap(stamped, sender.name)
 
 
 class MemoryCanLink:
