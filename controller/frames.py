@@ -24,6 +24,13 @@ def skew(p: npt.ArrayLike) -> Matrix:
     return np.asarray(pin.skew(np.asarray(p, dtype=np.float64)))
 
 
+def cross(a: Vector, b: Vector) -> Vector:
+    """a × b for 3-vectors (np.cross costs ~10 µs per call; this ~1 µs)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def transform(rotation: npt.ArrayLike, translation: npt.ArrayLike) -> Matrix:
     """The (4, 4) homogeneous matrix [R p; 0 1] (2.21)."""
     t = np.eye(4)
@@ -46,11 +53,8 @@ def rotation_error(r_des: npt.ArrayLike, r_act: npt.ArrayLike) -> Vector:
     ``R_Δ = R_des R_actᵀ`` (2.23): for a rotation by θ about a unit axis u taking the actual
     orientation to the desired one it is ``sin(θ) u`` — the rotation vector for small errors.
     """
-    rd = np.asarray(r_des, dtype=np.float64)
-    ra = np.asarray(r_act, dtype=np.float64)
-    delta = rd @ ra.T
-    return 0.5 * np.array([delta[2, 1] - delta[1, 2], delta[0, 2] - delta[2, 0],
-                           delta[1, 0] - delta[0, 1]])
+    d = (np.asarray(r_des, dtype=np.float64) @ np.asarray(r_act, dtype=np.float64).T).ravel().tolist()
+    return np.array([0.5 * (d[7] - d[5]), 0.5 * (d[2] - d[6]), 0.5 * (d[3] - d[1])])
 
 
 def rpy_matrix(rpy: npt.ArrayLike) -> Matrix:

@@ -62,10 +62,12 @@ def identify_friction(qd: npt.ArrayLike, tau_measured: npt.ArrayLike, tau_model:
     :func:`constant_velocity_mask`, is False. Needs motion in both directions on every joint.
     """
     v = np.asarray(qd, dtype=np.float64)
-    resid = np.asarray(tau_measured, dtype=np.float64) - np.asarray(tau_model, dtype=np.float64)
-    if v.ndim != 2 or v.shape != resid.shape:
+    meas = np.asarray(tau_measured, dtype=np.float64)
+    mod = np.asarray(tau_model, dtype=np.float64)
+    if v.ndim != 2 or not v.shape == meas.shape == mod.shape:
         raise ConfigError("identification data must be (samples, joints) arrays of one shape",
-                          key="friction.data", value=(v.shape, resid.shape))
+                          key="friction.data", value=(v.shape, meas.shape, mod.shape))
+    resid = meas - mod
     keep = np.ones(v.shape, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     if keep.shape != v.shape:
         raise ConfigError("identification mask must have the data's shape", key="friction.mask",

@@ -155,6 +155,7 @@ class CellArm:
         return pin.SE3(self.r_sb, self.station_home.translation + self.r_sb[:, 0] * d)
 
 
+
 @dataclass(frozen=True, eq=False)
 class LawDiagnostics:
     """What one step computed, for telemetry and tests (station axes unless noted).
@@ -206,10 +207,10 @@ def _own_estimate(state: ArmState, arm: CellArm, j: Matrix, t_bt: pin.SE3
     t_so = t_st * arm.tool_object
     v_b = j @ state.qd
     v_b[0] += state.rail_vel  # (2.31): the rail moves the tool along x_B
-    lin, ang = arm.r_sb @ v_b[:3], arm.r_sb @ v_b[3:]
-    p_st, p_so = t_st.translation, t_so.translation
-    twist = np.concatenate([lin + pin.skew(ang) @ (p_so - p_st), ang])
-    return ObjectEstimate(t_so.homogeneous, twist), p_st
+    twist = (v_b.reshape(2, 3) @ arm.r_sb.T).reshape(6)  # both halves into station axes
+    # rigid grasp: v_O = v_T + ω × (p_O - p_T), with p_O - p_T = R_ST ^T p_O
+    twist[:3] += frames.cross(twist[3:], t_st.rotation @ arm.tool_object.translation)
+    return ObjectEstimate(t_so.homogeneous, twist), t_st.translation
 
 
 def estimate_object(state: ArmState, arm: CellArm) -> ObjectEstimate:
@@ -244,7 +245,7 @@ def _tool_acceleration(target: ObjectTarget, used: ObjectEstimate, p_st: Vector)
     """Desired tool acceleration [a; α] (station axes) for a rigid grasp of the object."""
     r = p_st - used.pose[:3, 3]
     w = used.twist[3:]
-    a = target.accel[:3] + np.cross(target.accel[3:], r) + np.cross(w, np.cross(w, r))
+    a = target.accel[:3] + frames.cross(target.accel[3:], r) + frames.cross(w, frames.cross(w, r))
     return np.concatenate([a, target.accel[3:]])
 
 
@@ -263,12 +264,11 @@ def compute(state: ArmState, target: ObjectTarget, gains: Gains, arm: CellArm,
     wrench_s = _object_wrench(target, used, gains, arm.obj, gains.kv * error_rate + f_k)
 
     # 2.3.7: station -> object axes for W⁺ (p_i are object-frame), object -> base for J
+    # (rows @ R) rotates both 3-vector halves by Rᵀ at once
     r_so = used.pose[:3, :3]
-    r_os = r_so.T
-    wrench_o = np.concatenate([r_os @ wrench_s[:3], r_os @ wrench_s[3:]])
+    wrench_o = (wrench_s.reshape(2, 3) @ r_so).reshape(6)
     mine_o = arm.w_block @ wrench_o
-    r_bo = arm.r_sb.T @ r_so
-    mine_b = np.concatenate([r_bo @ mine_o[:3], r_bo @ mine_o[3:]])
+    mine_b = (mine_o.reshape(2, 3) @ (r_so.T @ arm.r_sb)).reshape(6)  # R_BO = R_SBᵀ R_SO
 
     j8 = np.empty((6, 8))
     j8[:, 0] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # (2.31)

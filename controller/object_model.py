@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from controller.frames import cross
 from wamcell import wam_data
 from wamcell.errors import ConfigError
 
@@ -64,7 +65,7 @@ def body_forces(obj: ObjectParams, inertia_s: Matrix, omega: Vector) -> Vector:
 
     inertia_s: the inertia in station axes; omega: object angular velocity, rad/s.
     """
-    return np.concatenate([obj.weight, np.cross(omega, inertia_s @ omega)])
+    return np.concatenate([obj.weight, cross(omega, inertia_s @ omega)])
 
 
 def pipe_inertia(mass: float, inner_d: float, outer_d: float, length: float,

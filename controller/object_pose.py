@@ -45,7 +45,7 @@ def object_twist(tool_twist: Vector, p_tool: Vector, p_object: Vector) -> Vector
     ω_O = ω_T, v_O = v_T + ω_T × (p_O - p_T).
     """
     v, w = tool_twist[:3], tool_twist[3:]
-    return np.concatenate([v + np.cross(w, p_object - p_tool), w])
+    return np.concatenate([v + frames.cross(w, p_object - p_tool), w])
 
 
 def consensus(estimates: Sequence[ObjectEstimate], weights: Sequence[float] | None = None
