@@ -19,13 +19,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from wamcell.errors import ConfigError
-
-
-def _req(ok: bool, key: str, value: object, expected: str) -> None:
-    if not ok:
-        raise ConfigError(f"{key} = {value!r} (expected {expected})",
-                          key=key, value=value, expected=expected)
+from wamcell.config import require as _req
 
 
 def _finite(xs: tuple[float, ...]) -> bool:
@@ -181,6 +175,8 @@ class ObjectConfig:
         _req(_finite((self.center,)), "center", self.center, "a finite number")
         _req(isinstance(self.samples, int) and self.samples >= 2, "samples", self.samples,
              "an integer >= 2")
+        _req(len(self.grasps) in (0, 2), "grasps", len(self.grasps),
+             "two poses (left, right) or none")
 
 
 @dataclass(frozen=True)
