@@ -87,8 +87,14 @@ class Gains:
     model_object: include M_0 Ẍ_des and B_0 (Table 4.2 ran with and without them).
     nullspace, joint_limits, rail_limits: see their classes. rail_stiffness: K_RTU of (3.5), N/m.
     friction: compensation model (5.1) added to the joint torques, or None.
-    hessian_qdd: feed RNE with q̈ = J⁺(ẍ_des - J̇ q̇) (B.4, corrected) instead of q̈ = 0.
+    hessian_qdd: feed RNE with q̈ = J⁺(ẍ_des - J̇ q̇) (B.4, corrected) instead of q̈ = 0, where
+        ẍ_des is the tool acceleration the desired object acceleration implies and J the arm's
+        own 6×7 Jacobian (the rail is a position device; its motion is not fed forward).
     consensus_weight: weight of the peer's estimate in the object pose when a peer is given.
+    rail_active: False when the rail cannot move (RTU off, fixed-base arm): the nullspace is then
+        that of the arm's own 6×7 Jacobian and the rail force is zero. With the rail active the
+        projector uses the 8-axis Jacobian (2.50), whose nullspace torques leave the tool wrench
+        at zero only if the rail realises its share.
     """
 
     stiffness: StiffnessLaw
@@ -102,6 +108,7 @@ class Gains:
     friction: FrictionModel | None = None
     hessian_qdd: bool = False
     consensus_weight: float = 0.5
+    rail_active: bool = True
     md_inv: Matrix | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
@@ -286,10 +293,16 @@ def compute(state: ArmState, target: ObjectTarget, gains: Gains, arm: CellArm,
     tau_rne = pin.rnea(model, data, state.q, qd, qdd)
 
     tau_phi = redundancy_torque(j, t_bt.translation, state.q, gains.nullspace)
-    tau_null = project(j8, tau_phi)
     tau_limits = np.empty(8)
-    tau_limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
     tau_limits[1:] = gains.joint_limits.torque(state.q)
+    if gains.rail_active:
+        tau_null = project(j8, tau_phi)
+        tau_limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
+    else:
+        tau_null = np.zeros(8)
+        tau_null[1:] = project(j, tau_phi[1:])
+        tau_limits[0] = 0.0
+        tau_task[0] = 0.0
 
     total = tau_task + tau_null + tau_limits
     tau = tau_rne + total[1:]
