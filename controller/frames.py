@@ -93,6 +93,23 @@ def rpy_angular_velocity_acceleration(
     return omega, alpha
 
 
+def rpy_rates_to_angular(rpy: list[float], rpy_d: list[float], rpy_dd: list[float]
+                         ) -> tuple[list[float], list[float]]:
+    """:func:`rpy_angular_velocity_acceleration` on plain floats (the 2 ms path's version)."""
+    _, pitch, yaw = rpy
+    rd, pd, yd = rpy_d
+    rdd, pdd, ydd = rpy_dd
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    e3 = (cy * cp, sy * cp, -sp)  # Rz(yaw) Ry(pitch) x; e2 = Rz(yaw) y = (-sy, cy, 0); e1 = z
+    omega = [rd * e3[0] - pd * sy, rd * e3[1] + pd * cy, rd * e3[2] + yd]
+    alpha = [
+        rdd * e3[0] - pdd * sy - pd * yd * cy + rd * (-yd * sy * cp - pd * cy * sp),
+        rdd * e3[1] + pdd * cy - pd * yd * sy + rd * (yd * cy * cp - pd * sy * sp),
+        rdd * e3[2] + ydd - rd * pd * cp,
+    ]
+    return omega, alpha
+
+
 def average_rotation(rotations: list[Matrix], weights: list[float]) -> Matrix:
     """Weighted geodesic (Karcher) mean of rotations, (3, 3); weights need not be normalised.
 

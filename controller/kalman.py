@@ -14,8 +14,10 @@ Q_d above, used here).
 Channels are independent, so this is one filter per joint (or per motor: the motor angles have
 the uniform quantum 2π/4096 and θ_J = D θ_M (A.4) is linear, so filtering motors and mapping the
 estimates through D is equally valid). Two implementations: :class:`FilterpyReference` runs one
-``filterpy.kalman.KalmanFilter`` per channel; :func:`kalman_step` is the lean vectorised path the
-2 ms loop uses (filterpy costs tens of µs per channel and cycle). The tests hold them equal.
+``filterpy.kalman.KalmanFilter`` per channel (predict + update ≈ 40 µs per channel and cycle,
+too slow for 8 channels in a 2 ms cycle); :func:`kalman_step` is the lean vectorised path the
+loop uses, with the covariance recursion precomputed (it does not depend on the data). The
+tests hold the two equal step by step.
 """
 
 from __future__ import annotations
@@ -35,11 +37,22 @@ Vector = npt.NDArray[np.float64]
 INITIAL_VELOCITY_VARIANCE = 1.0
 
 
+#: the gain table ends when no gain changes by more than this (relative) from one step to the next
+GAIN_CONVERGENCE = 1e-13
+#: ... or after this many steps at most
+MAX_TABLE_STEPS = 200_000
+
+
 @dataclass(frozen=True, eq=False)
 class KalmanParams:
     """dt: sample time, s. quantum: position step per count, per channel (rad or m).
     accel_psd: spectral density q of the driving acceleration noise, per channel (unit²/s³).
-    Derived: r (measurement variance Δ²/12) and the process covariance entries q00, q01, q11."""
+
+    Derived at construction: r (measurement variance Δ²/12), the process covariance entries
+    q00, q01, q11, and — because the covariance recursion (B.11)-(B.13) does not depend on the
+    measurements — the gains and covariances of every step from the initial covariance until
+    they converge (``gain0``, ``gain1``, ``cov``; row k belongs to the k-th update).
+    """
 
     dt: float
     quantum: Vector
@@ -48,6 +61,9 @@ class KalmanParams:
     q00: Vector = field(init=False, repr=False)
     q01: Vector = field(init=False, repr=False)
     q11: Vector = field(init=False, repr=False)
+    gain0: npt.NDArray[np.float64] = field(init=False, repr=False)
+    gain1: npt.NDArray[np.float64] = field(init=False, repr=False)
+    cov: npt.NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         quantum = np.array(self.quantum, dtype=np.float64).reshape(-1)
@@ -62,6 +78,35 @@ class KalmanParams:
                             ("q11", psd * dt)):
             value.flags.writeable = False
             object.__setattr__(self, name, value)
+        gain0, gain1, cov = self._gain_table()
+        for name, value in (("gain0", gain0), ("gain1", gain1), ("cov", cov)):
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+
+    def _gain_table(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                                   npt.NDArray[np.float64]]:
+        """Run the covariance recursion from P0 = diag(r, INITIAL_VELOCITY_VARIANCE)."""
+        n, dt = self.channels, self.dt
+        p00, p01, p11 = self.r.copy(), np.zeros(n), np.full(n, INITIAL_VELOCITY_VARIANCE)
+        g0: list[Vector] = []
+        g1: list[Vector] = []
+        cov: list[npt.NDArray[np.float64]] = []
+        for _ in range(MAX_TABLE_STEPS):
+            # predict (B.11)
+            m01 = p01 + dt * p11
+            m00 = p00 + dt * (p01 + m01) + self.q00
+            m01 = m01 + self.q01
+            m11 = p11 + self.q11
+            # gain (B.12) and update (B.13), in the optimal-gain form (I - K H) P
+            k0, k1 = m00 / (m00 + self.r), m01 / (m00 + self.r)
+            p00, p01, p11 = (1.0 - k0) * m00, (1.0 - k0) * m01, m11 - k1 * m01
+            g0.append(k0)
+            g1.append(k1)
+            cov.append(np.stack([p00, p01, p11]))
+            if len(g0) > 1 and np.all(np.abs(g0[-1] - g0[-2]) <= GAIN_CONVERGENCE * np.abs(k0)) \
+                    and np.all(np.abs(g1[-1] - g1[-2]) <= GAIN_CONVERGENCE * np.abs(k1)):
+                break
+        return np.array(g0), np.array(g1), np.array(cov)
 
     @property
     def channels(self) -> int:
@@ -71,13 +116,11 @@ class KalmanParams:
 
 @dataclass(frozen=True, eq=False)
 class KalmanState:
-    """Estimates and covariance per channel: pos, vel and the entries p00, p01, p11 of P."""
+    """Estimates per channel (pos, vel) and the number of updates done (step)."""
 
     pos: Vector
     vel: Vector
-    p00: Vector
-    p01: Vector
-    p11: Vector
+    step: int = 0
 
 
 def initial_state(params: KalmanParams, z0: npt.ArrayLike) -> KalmanState:
@@ -86,25 +129,28 @@ def initial_state(params: KalmanParams, z0: npt.ArrayLike) -> KalmanState:
     n = params.channels
     if z.shape != (n,):
         raise ConfigError(f"need {n} initial positions", key="kalman.z0", value=z0)
-    return KalmanState(z, np.zeros(n), params.r.copy(), np.zeros(n),
-                       np.full(n, INITIAL_VELOCITY_VARIANCE))
+    return KalmanState(z, np.zeros(n), 0)
+
+
+def covariance(params: KalmanParams, state: KalmanState) -> npt.NDArray[np.float64]:
+    """The covariance entries (p00, p01, p11) per channel after ``state.step`` updates, (3, n)."""
+    if state.step == 0:
+        n = params.channels
+        return np.stack([params.r, np.zeros(n), np.full(n, INITIAL_VELOCITY_VARIANCE)])
+    return np.array(params.cov[min(state.step, params.cov.shape[0]) - 1])
 
 
 def kalman_step(params: KalmanParams, state: KalmanState, z: Vector) -> KalmanState:
-    """One predict (B.11) + update (B.12)/(B.13) for every channel; z: measured positions, (n,)."""
-    dt = params.dt
-    pos = state.pos + dt * state.vel
-    p01 = state.p01 + dt * state.p11
-    p00 = state.p00 + dt * (state.p01 + p01) + params.q00
-    p01 = p01 + params.q01
-    p11 = state.p11 + params.q11
-    inv_s = 1.0 / (p00 + params.r)
-    k0 = p00 * inv_s
-    k1 = p01 * inv_s
+    """One predict (B.11) + update (B.12)/(B.13) for every channel; z: measured positions, (n,).
+
+    The gains come from the precomputed table (the last row once converged), so one step is a
+    handful of vector operations.
+    """
+    row = min(state.step, params.gain0.shape[0] - 1)
+    pos = state.pos + params.dt * state.vel
     innov = z - pos
-    one_minus = 1.0 - k0
-    return KalmanState(pos + k0 * innov, state.vel + k1 * innov, one_minus * p00,
-                       one_minus * p01, p11 - k1 * p01)
+    return KalmanState(pos + params.gain0[row] * innov, state.vel + params.gain1[row] * innov,
+                       state.step + 1)
 
 
 def quantise(x: npt.ArrayLike, quantum: npt.ArrayLike) -> Vector:
@@ -118,6 +164,7 @@ class FilterpyReference:
 
     def __init__(self, params: KalmanParams, z0: npt.ArrayLike) -> None:
         start = initial_state(params, z0)
+        p0 = covariance(params, start)
         self._filters: list[KalmanFilter] = []
         for i in range(params.channels):
             kf = KalmanFilter(dim_x=2, dim_z=1)
@@ -127,7 +174,7 @@ class FilterpyReference:
                                             spectral_density=float(params.accel_psd[i]))
             kf.R = np.array([[float(params.r[i])]])
             kf.x = np.array([[start.pos[i]], [0.0]])
-            kf.P = np.diag([start.p00[i], start.p11[i]])
+            kf.P = np.array([[p0[0, i], p0[1, i]], [p0[1, i], p0[2, i]]])
             self._filters.append(kf)
 
     def step(self, z: npt.ArrayLike) -> tuple[Vector, Vector]:

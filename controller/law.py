@@ -24,21 +24,21 @@ The result depends only on the arguments. ``arm`` owns pinocchio's scratch data,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from controller import frames, object_model
+from controller import fastmath, frames
+from controller.cell import CellArm, Kinematics, kinematics
 from controller.friction import FrictionModel
-from controller.grasp import Grasp
 from controller.hessian import jacobian_derivative, joint_accelerations
-from controller.model import WamModel, wam7
-from controller.nullspace import JointLimitSprings, NullspaceGains, project, redundancy_torque
+from controller.nullspace import JointLimitSprings, NullspaceGains, redundancy_torque
 from controller.object_model import ObjectParams
 from controller.object_pose import ObjectEstimate, ObjectTarget
-from controller.rail import RailLimits, Side, rail_boundary_force, rail_setpoint, station_base_home
+from controller.rail import RailLimits, rail_boundary_force, rail_setpoint
 from controller.stiffness import StiffnessLaw
 from wamcell import wam_data
 from wamcell.errors import ConfigError, ControlError
@@ -47,6 +47,11 @@ Vector = npt.NDArray[np.float64]
 Matrix = npt.NDArray[np.float64]
 
 _DOF = wam_data.WAM_DOF
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
+
+__all__ = ["ArmCommand", "ArmState", "CellArm", "Gains", "LawDiagnostics", "compute",
+           "estimate_object"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,59 +137,38 @@ class Gains:
 
 
 @dataclass(frozen=True, eq=False)
-class CellArm:
-    """The constant part of one arm in the cell (built once; see the module docstring).
-
-    side: left/right ((3.3)/(3.4)); index: this arm's block in the grasp (0 left, 1 right);
-    grasp: the rigid grasp of the object; obj: the object's rigid-body data.
-    """
-
-    side: Side
-    index: int
-    grasp: Grasp
-    obj: ObjectParams
-    wam: WamModel = field(default_factory=wam7)
-    home_offset: float = wam_data.RAIL_HOME_OFFSET
-    w_block: Matrix = field(init=False, repr=False)
-    station_home: pin.SE3 = field(init=False, repr=False)
-    r_sb: Matrix = field(init=False, repr=False)
-    tool_object: pin.SE3 = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "w_block", self.grasp.arm_block(self.index))
-        home = station_base_home(self.side, self.home_offset)
-        object.__setattr__(self, "station_home", home)
-        object.__setattr__(self, "r_sb", np.array(home.rotation))
-        object.__setattr__(self, "tool_object", pin.SE3(self.grasp.tool_object[self.index]))
-
-    def station_base(self, d: float) -> pin.SE3:
-        """^S_B T for a sled at d (3.3)/(3.4)."""
-        return pin.SE3(self.r_sb, self.station_home.translation + self.r_sb[:, 0] * d)
-
-
-
-@dataclass(frozen=True, eq=False)
 class LawDiagnostics:
     """What one step computed, for telemetry and tests (station axes unless noted).
 
     estimate: this arm's own-chain object estimate (publish it to the peer).
     used: the estimate the law acted on (own, or the consensus).
-    error, error_rate: E and Ė (2.22)-(2.26). stiffness: K(t) = F/E per axis (2.27)/(2.28).
-    stiffness_force: F_K(E). object_wrench: F_robot (2.9). arm_wrench: this arm's [f; μ] at its
-    tool, base axes. tau_task, tau_null, tau_limits: the (8,) parts [rail, q1..q7] of the command.
+    error, error_rate: E and Ė (2.22)-(2.26). stiffness_force: F_K(E) (2.27) or K_p E.
+    object_wrench_o: F_robot (2.9) in object axes; arm_wrench: this arm's [f; μ] at its tool.
+    tau_task, tau_null, tau_limits: the (8,) parts [rail, q1..q7] of the command.
+    The properties ``stiffness`` (K(t)) and ``object_wrench`` (station axes) are derived on use.
     """
 
     estimate: ObjectEstimate
     used: ObjectEstimate
     error: Vector
     error_rate: Vector
-    stiffness: Vector
     stiffness_force: Vector
-    object_wrench: Vector
+    object_wrench_o: Vector
     arm_wrench: Vector
     tau_task: Vector
     tau_null: Vector
     tau_limits: Vector
+    law: StiffnessLaw = field(repr=False)
+
+    @property
+    def stiffness(self) -> Vector:
+        """K(t) = F/E per axis (2.27)/(2.28): Fmax/ξ at zero error."""
+        return self.law.secant(self.error, self.stiffness_force)
+
+    @property
+    def object_wrench(self) -> Vector:
+        """F_robot (2.9) in station axes, N and N·m."""
+        return (self.object_wrench_o.reshape(2, 3) @ self.used.pose[:3, :3].T).reshape(6)
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,120 +182,103 @@ class ArmCommand:
     diagnostics: LawDiagnostics
 
 
-def _kinematics(state: ArmState, arm: CellArm) -> tuple[Matrix, pin.SE3]:
-    """FK + Jacobian of the tool in base axes: (J (6, 7), ^B_T T)."""
-    model, data = arm.wam.pin_model, arm.wam.pin_data
-    pin.computeJointJacobians(model, data, state.q)
-    pin.updateFramePlacement(model, data, arm.wam.tool_frame_id)
-    j = pin.getFrameJacobian(model, data, arm.wam.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)
-    return j, data.oMf[arm.wam.tool_frame_id]
-
-
-def _own_estimate(state: ArmState, arm: CellArm, j: Matrix, t_bt: pin.SE3
-                  ) -> tuple[ObjectEstimate, Vector]:
-    """(2.19) and the object twist from this chain; also returns the tool position p_ST."""
-    t_st = arm.station_base(state.rail) * t_bt
-    t_so = t_st * arm.tool_object
-    v_b = j @ state.qd
-    v_b[0] += state.rail_vel  # (2.31): the rail moves the tool along x_B
-    twist = (v_b.reshape(2, 3) @ arm.r_sb.T).reshape(6)  # both halves into station axes
-    # rigid grasp: v_O = v_T + ω × (p_O - p_T), with p_O - p_T = R_ST ^T p_O
-    twist[:3] += frames.cross(twist[3:], t_st.rotation @ arm.tool_object.translation)
-    return ObjectEstimate(t_so.homogeneous, twist), t_st.translation
-
-
 def estimate_object(state: ArmState, arm: CellArm) -> ObjectEstimate:
-    """This arm's own-chain estimate of the object (what it shares with its peer)."""
-    j, t_bt = _kinematics(state, arm)
-    return _own_estimate(state, arm, j, t_bt)[0]
+    """This arm's own-chain estimate of the object (what it shares with its peer), (2.19)."""
+    return kinematics(arm, state.q, state.qd, state.rail, state.rail_vel).own
 
 
 def _blend(own: ObjectEstimate, peer: ObjectEstimate, w: float) -> ObjectEstimate:
     """Two-estimate consensus: geodesic interpolation of the rotation, linear otherwise."""
+    pose = own.pose.copy()
     r_own = own.pose[:3, :3]
-    r = r_own @ pin.exp3(w * pin.log3(r_own.T @ peer.pose[:3, :3]))
-    p = own.pose[:3, 3] + w * (peer.pose[:3, 3] - own.pose[:3, 3])
-    return ObjectEstimate(frames.transform(r, p), own.twist + w * (peer.twist - own.twist))
+    pose[:3, :3] = r_own @ pin.exp3(w * pin.log3(r_own.T @ peer.pose[:3, :3]))
+    pose[:3, 3] += w * (peer.pose[:3, 3] - own.pose[:3, 3])
+    return ObjectEstimate(pose, own.twist + w * (peer.twist - own.twist))
 
 
 def _object_wrench(target: ObjectTarget, used: ObjectEstimate, gains: Gains, obj: ObjectParams,
                    impedance: Vector) -> Vector:
-    """F_robot of (2.9) in the restoring convention, station axes."""
-    if not gains.model_object:
-        return impedance
+    """F_robot of (2.9) in the restoring convention, *object* axes (what W⁺ needs, 2.3.7).
+
+    Station-frame vectors are rotated into object axes in one product (rows: linear force,
+    desired angular acceleration, angular velocity, impedance moment); the rotational dynamics
+    I α + ω × I ω are then evaluated with the constant object-frame inertia.
+    """
     r_so = used.pose[:3, :3]
-    inertia_s = r_so @ obj.inertia @ r_so.T
+    if not gains.model_object:
+        return (impedance.reshape(2, 3) @ r_so).reshape(6)
     acc = target.accel if gains.md_inv is None else target.accel + gains.md_inv @ impedance
-    wrench = np.concatenate([obj.mass * acc[:3], inertia_s @ acc[3:]])
+    lin = obj.mass * acc[:3] + obj.weight  # m a - m g
+    moment = _ZERO3
     if gains.md_inv is None:
-        wrench += impedance
-    return np.asarray(wrench + object_model.body_forces(obj, inertia_s, used.twist[3:]))
+        lin += impedance[:3]
+        moment = impedance[3:]
+    rows = np.array((lin, acc[3:], used.twist[3:], moment)) @ r_so  # each row rotated by R_SOᵀ
+    i_rows = rows[1:3] @ obj.inertia  # I symmetric: rows are (I α)ᵀ, (I ω)ᵀ
+    rot = i_rows[0] + frames.cross(rows[2], i_rows[1]) + rows[3]
+    return np.concatenate((rows[0], rot))
 
 
-def _tool_acceleration(target: ObjectTarget, used: ObjectEstimate, p_st: Vector) -> Vector:
-    """Desired tool acceleration [a; α] (station axes) for a rigid grasp of the object."""
-    r = p_st - used.pose[:3, 3]
-    w = used.twist[3:]
-    a = target.accel[:3] + frames.cross(target.accel[3:], r) + frames.cross(w, frames.cross(w, r))
-    return np.concatenate([a, target.accel[3:]])
+def _joint_accelerations(target: ObjectTarget, used: ObjectEstimate, gains: Gains,
+                         kin: Kinematics, qd: Vector) -> Vector:
+    """q̈ = [0, q̈_arm] fed to RNE: zero, or the B.4 (corrected) option for the arm."""
+    qdd = np.zeros(8)
+    if gains.hessian_qdd:
+        r = kin.p_st - used.pose[:3, 3]
+        w, alpha = used.twist[3:], target.accel[3:]
+        a = target.accel[:3] + frames.cross(alpha, r) + frames.cross(w, frames.cross(w, r))
+        j = kin.j[:, 1:]
+        qdd[1:] = joint_accelerations(j, jacobian_derivative(j, qd), qd, np.concatenate((a, alpha)))
+    return qdd
+
+
+def _redundancy(state: ArmState, gains: Gains, arm: CellArm, kin: Kinematics
+                ) -> tuple[Vector, Vector]:
+    """(tau_null, tau_limits), both (8,) [rail, q1..q7]: (2.45)-(2.50) and C.2."""
+    j8 = kin.j
+    x_b = arm.tool_x_in_base(kin.p_st, state.rail)
+    tau_phi = redundancy_torque(j8[:, 1:], arm.x_sign * j8[0, 1:], x_b, state.q, gains.nullspace)
+    limits = np.empty(8)
+    limits[1:] = gains.joint_limits.torque(state.q)
+    if gains.rail_active:
+        limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
+        return tau_phi - j8.T @ fastmath.solve(j8 @ j8.T, j8 @ tau_phi), limits  # (2.50)
+    limits[0] = 0.0
+    j = j8[:, 1:]
+    null = np.zeros(8)
+    null[1:] = tau_phi[1:] - j.T @ fastmath.solve(j @ j.T, j @ tau_phi[1:])
+    return null, limits
 
 
 def compute(state: ArmState, target: ObjectTarget, gains: Gains, arm: CellArm,
             peer: ObjectEstimate | None = None) -> ArmCommand:
     """One control step of (2.18) for one arm; see the module docstring."""
-    j, t_bt = _kinematics(state, arm)
-    own, p_st = _own_estimate(state, arm, j, t_bt)
-    used = own if peer is None else _blend(own, peer, gains.consensus_weight)
+    kin = kinematics(arm, state.q, state.qd, state.rail, state.rail_vel)
+    used = kin.own if peer is None else _blend(kin.own, peer, gains.consensus_weight)
 
-    t_des = target.pose
-    error = np.concatenate([t_des[:3, 3] - used.pose[:3, 3],
-                            frames.rotation_error(t_des[:3, :3], used.pose[:3, :3])])
+    pose = used.pose
+    error = np.empty(6)
+    error[:3] = target.pose[:3, 3] - pose[:3, 3]
+    error[3:] = frames.rotation_error(target.pose[:3, :3], pose[:3, :3])
     error_rate = target.twist - used.twist
     f_k = gains.stiffness.force(error)
-    wrench_s = _object_wrench(target, used, gains, arm.obj, gains.kv * error_rate + f_k)
+    wrench_o = _object_wrench(target, used, gains, arm.obj, gains.kv * error_rate + f_k)
 
-    # 2.3.7: station -> object axes for W⁺ (p_i are object-frame), object -> base for J
-    # (rows @ R) rotates both 3-vector halves by Rᵀ at once
-    r_so = used.pose[:3, :3]
-    wrench_o = (wrench_s.reshape(2, 3) @ r_so).reshape(6)
-    mine_o = arm.w_block @ wrench_o
-    mine_b = (mine_o.reshape(2, 3) @ (r_so.T @ arm.r_sb)).reshape(6)  # R_BO = R_SBᵀ R_SO
-
-    j8 = np.empty((6, 8))
-    j8[:, 0] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # (2.31)
-    j8[:, 1:] = j
-    tau_task = j8.T @ mine_b
-
-    qd = state.qd
-    if gains.hessian_qdd:
-        acc_s = _tool_acceleration(target, used, p_st)
-        xdd_b = np.concatenate([arm.r_sb.T @ acc_s[:3], arm.r_sb.T @ acc_s[3:]])
-        qdd = joint_accelerations(j, jacobian_derivative(j, qd), qd, xdd_b)
-    else:
-        qdd = np.zeros(_DOF)
-    model, data = arm.wam.pin_model, arm.wam.pin_data
-    tau_rne = pin.rnea(model, data, state.q, qd, qdd)
-
-    tau_phi = redundancy_torque(j, t_bt.translation, state.q, gains.nullspace)
-    tau_limits = np.empty(8)
-    tau_limits[1:] = gains.joint_limits.torque(state.q)
-    if gains.rail_active:
-        tau_null = project(j8, tau_phi)
-        tau_limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
-    else:
-        tau_null = np.zeros(8)
-        tau_null[1:] = project(j, tau_phi[1:])
-        tau_limits[0] = 0.0
+    # 2.3.7: W⁺ acts in object axes; the station-frame Jacobian wants station axes
+    mine_s = ((arm.w_block @ wrench_o).reshape(2, 3) @ pose[:3, :3].T).reshape(6)
+    tau_task = kin.j.T @ mine_s  # (2.31): entry 0 is the rail's share
+    if not gains.rail_active:
         tau_task[0] = 0.0
-
+    tau_null, tau_limits = _redundancy(state, gains, arm, kin)
     total = tau_task + tau_null + tau_limits
-    tau = tau_rne + total[1:]
+    qdd = _joint_accelerations(target, used, gains, kin, state.qd)
+    tau = pin.rnea(arm.pin_model, arm.pin_data, arm.q8, arm.qd8, qdd)[1:] + total[1:]
     if gains.friction is not None:
-        tau += gains.friction.torque(qd)
-    if not np.all(np.isfinite(tau)) or not np.isfinite(total[0]):
-        raise ControlError("control law produced non-finite torques")
+        tau += gains.friction.torque(state.qd)
     rail_force = float(total[0])
+    if not math.isfinite(float(tau @ tau) + rail_force):
+        raise ControlError("control law produced non-finite torques")
     d_ref = state.rail if state.rail_ref is None else state.rail_ref
-    diag = LawDiagnostics(own, used, error, error_rate, gains.stiffness.secant(error, f_k), f_k,
-                          wrench_s, mine_b, tau_task, tau_null, tau_limits)
+    diag = LawDiagnostics(kin.own, used, error, error_rate, f_k, wrench_o, mine_s, tau_task,
+                          tau_null, tau_limits, gains.stiffness)
     return ArmCommand(tau, rail_force, rail_setpoint(d_ref, rail_force, gains.rail_stiffness), diag)

@@ -58,17 +58,19 @@ class NullspaceGains:
                               value=(self.k_offset, self.k_joint, self.k_manip), expected=">= 0")
 
 
-def redundancy_torque(j_base: Matrix, p_base_tool: Vector, q: Vector,
+def redundancy_torque(j_arm: Matrix, dx_dq: Vector, x_base: float, q: Vector,
                       gains: NullspaceGains) -> Vector:
     """τ_Φ of (2.49) for the 8 axes ``[d, q1..q7]``, before projection, (8,).
 
-    j_base: the arm's (6, 7) Jacobian in base axes; p_base_tool: tool origin in the base frame.
+    j_arm: the arm's (6, 7) Jacobian in any fixed axes (for the manipulability objective);
+    dx_dq: ∂Φ1/∂q, the first row of the arm's base-frame Jacobian (7,); x_base: Φ1 = the
+    tool's x in the base frame, m; q: joint angles (7,).
     """
     tau = np.zeros(8)
-    tau[1:] = j_base[0] * (gains.k_offset * (gains.offset_des - p_base_tool[0]))
+    tau[1:] = dx_dq * (gains.k_offset * (gains.offset_des - x_base))
     tau[1 + gains.joint_index] += gains.k_joint * (gains.joint_des - q[gains.joint_index])
     if gains.k_manip > 0:
-        tau[1:] += gains.k_manip * manipulability_gradient(j_base)
+        tau[1:] += gains.k_manip * manipulability_gradient(j_arm)
     return tau
 
 

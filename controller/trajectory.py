@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from controller import frames
 from controller.object_pose import ObjectTarget
@@ -135,14 +136,24 @@ class PiecewiseQuintic:
 
     def sample(self, t: float) -> tuple[Vector, Vector, Vector]:
         """Position, velocity, acceleration at time t (s from the start)."""
+        rows = self.sample_rows(t)
+        return rows[0], rows[1], rows[2]
+
+    def sample_rows(self, t: float) -> Matrix:
+        """[p; v; a] at time t as one (3, m) array: one product of the powers of the segment
+        time with the coefficients (cheaper than evaluating the polynomials term by term)."""
         if t >= self.end:
-            c = self.coeffs[-1]
-            dur = self.end - self.starts[-1]
-            p, _, _ = quintic_eval(c, dur)
-            zero = np.zeros_like(p)
-            return p, zero, zero
-        i = max(bisect.bisect_right(self.starts, t) - 1, 0)
-        return quintic_eval(self.coeffs[i], max(t - self.starts[i], 0.0))
+            i, s, rest = len(self.coeffs) - 1, self.end - self.starts[-1], True
+        else:
+            i = max(bisect.bisect_right(self.starts, t) - 1, 0)
+            s, rest = max(t - self.starts[i], 0.0), False
+        s2, s3 = s * s, s * s * s
+        basis = np.array([
+            [1.0, s, s2, s3, s2 * s2, s2 * s3],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] if rest else [0.0, 1.0, 2 * s, 3 * s2, 4 * s3, 5 * s2 * s2],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] if rest else [0.0, 0.0, 2.0, 6 * s, 12 * s2, 20 * s3],
+        ])
+        return np.asarray(basis @ self.coeffs[i])
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,10 +169,14 @@ class CartesianTrajectory:
 
     def sample(self, t: float) -> ObjectTarget:
         """The desired pose (A.13), twist and acceleration at time t, station frame."""
-        p, v, a = self.path.sample(t)
-        omega, alpha = frames.rpy_angular_velocity_acceleration(p[3:], v[3:], a[3:])
-        pose = frames.transform(frames.rpy_matrix(p[3:]), p[:3])
-        return ObjectTarget(pose, np.concatenate([v[:3], omega]), np.concatenate([a[:3], alpha]))
+        rows = self.path.sample_rows(t)
+        p, v, a = rows.tolist()
+        omega, alpha = frames.rpy_rates_to_angular(p[3:], v[3:], a[3:])
+        pose = np.empty((4, 4))
+        pose[:3, :3] = pin.rpy.rpyToMatrix(p[3], p[4], p[5])
+        pose[:3, 3] = rows[0, :3]
+        pose[3] = (0.0, 0.0, 0.0, 1.0)
+        return ObjectTarget(pose, np.array(v[:3] + omega), np.array(a[:3] + alpha))
 
 
 @dataclass(frozen=True, eq=False)

@@ -77,3 +77,10 @@ def test_average_rotation_is_the_geodesic_midpoint() -> None:
     mid = frames.average_rotation([r0, r1], [1.0, 1.0])
     assert np.allclose(mid, r0 @ pin.exp3(step / 2))
     assert np.allclose(frames.average_rotation([r0, r1], [1.0, 3.0]), r0 @ pin.exp3(0.75 * step))
+
+
+def test_float_rpy_rates_match_the_array_version() -> None:
+    rpy, rpy_d, rpy_dd = [0.3, -0.6, 1.2], [0.2, -0.4, 0.9], [1.0, 0.5, -2.0]
+    w, a = frames.rpy_angular_velocity_acceleration(rpy, rpy_d, rpy_dd)
+    wf, af = frames.rpy_rates_to_angular(rpy, rpy_d, rpy_dd)
+    assert np.allclose(w, wf) and np.allclose(a, af)

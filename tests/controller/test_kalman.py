@@ -8,6 +8,8 @@ import pytest
 from controller.kalman import (
     FilterpyReference,
     KalmanParams,
+    KalmanState,
+    covariance,
     initial_state,
     kalman_step,
     quantise,
@@ -42,9 +44,20 @@ def test_fast_path_equals_filterpy() -> None:
         rp, rv = ref.step(zk)
         assert np.allclose(state.pos, rp, rtol=1e-9, atol=1e-12)
         assert np.allclose(state.vel, rv, rtol=1e-7, atol=1e-9)
+    mine = covariance(params, state)
     for i, cov in enumerate(ref.covariances()):
-        assert np.allclose([cov[0, 0], cov[0, 1], cov[1, 1]],
-                           [state.p00[i], state.p01[i], state.p11[i]], rtol=1e-6)
+        assert np.allclose([cov[0, 0], cov[0, 1], cov[1, 1]], mine[:, i], rtol=1e-6)
+
+
+def test_gain_table_converges_and_then_stays_constant() -> None:
+    params = KalmanParams(DT, np.full(2, MOTOR_QUANTUM), np.array([10.0, 1e3]))
+    rows = params.gain0.shape[0]
+    assert 10 < rows < 200_000
+    state = KalmanState(np.zeros(2), np.zeros(2), rows + 50)  # long after convergence
+    nxt = kalman_step(params, state, np.full(2, 1e-3))
+    assert np.allclose(nxt.pos, params.gain0[-1] * 1e-3)
+    assert nxt.step == rows + 51
+    assert np.allclose(covariance(params, state), params.cov[-1])
 
 
 def test_filter_velocity_is_far_better_than_differencing_counts() -> None:

@@ -42,10 +42,6 @@ GAINS = Gains(presets.EXPERIMENT_1_STIFFNESS, presets.EXPERIMENT_1_KV)
 REST = ArmState(Q, np.zeros(7), D, 0.0)
 
 
-def station_wrench(arm: CellArm, wrench_b: np.ndarray) -> np.ndarray:
-    return np.kron(np.eye(2), arm.r_sb) @ wrench_b
-
-
 def test_both_chains_see_the_object_where_the_grasp_puts_it() -> None:
     for arm in (LEFT, RIGHT):
         est = estimate_object(REST, arm)
@@ -65,7 +61,7 @@ def test_symmetric_grasp_splits_the_load_evenly() -> None:
     half = np.array([0, 0, OBJ.mass * 9.81 / 2, 0, 0, 0])
     for arm in (LEFT, RIGHT):
         cmd = compute(REST, ObjectTarget.at_rest(T_SO), GAINS, arm)
-        assert np.allclose(station_wrench(arm, cmd.diagnostics.arm_wrench), half, atol=1e-9)
+        assert np.allclose(cmd.diagnostics.arm_wrench, half, atol=1e-9)
 
 
 @pytest.mark.parametrize("axis", range(6))
@@ -83,7 +79,7 @@ def test_stiffness_force_restores_towards_the_target(axis: int) -> None:
     assert np.allclose(cmds[0].diagnostics.stiffness_force, law.stiffness.force(cmds[0].diagnostics.error))
     total = np.zeros(6)
     for arm, cmd in zip((LEFT, RIGHT), cmds, strict=True):
-        w = station_wrench(arm, cmd.diagnostics.arm_wrench)
+        w = cmd.diagnostics.arm_wrench
         p = estimate_object(REST, arm).pose  # tool i is at p_O + R_SO p_i
         r = (station_base(arm.side, D) @ arm.wam.fk(Q))[:3, 3] - p[:3, 3]
         total += np.r_[w[:3], w[3:] + np.cross(r, w[:3])]
@@ -93,7 +89,7 @@ def test_stiffness_force_restores_towards_the_target(axis: int) -> None:
 def test_tool_wrench_becomes_joint_torques_through_the_jacobian() -> None:
     target = ObjectTarget.at_rest(frames.transform(np.eye(3), T_SO[:3, 3] + [0.02, -0.01, 0.0]))
     cmd = compute(REST, target, GAINS, LEFT)
-    j = LEFT.wam.jacobian(Q)
+    j = LEFT.wam.jacobian(Q)  # base axes = station axes for the left arm (3.3)
     assert np.allclose(cmd.diagnostics.tau_task[1:], j.T @ cmd.diagnostics.arm_wrench)
     assert cmd.diagnostics.tau_task[0] == pytest.approx(cmd.diagnostics.arm_wrench[0])  # (2.31)
     expect = (LEFT.wam.gravity(Q) + cmd.diagnostics.tau_task[1:] + cmd.diagnostics.tau_null[1:]
@@ -201,3 +197,16 @@ def test_bad_inputs_raise_typed_errors() -> None:
         Gains(presets.EXPERIMENT_1_STIFFNESS, np.ones(6), consensus_weight=2.0)
     with pytest.raises(ConfigError):
         Gains(presets.EXPERIMENT_1_STIFFNESS, np.ones(6), friction=FrictionModel(np.ones(3), np.ones(3)))
+
+
+def test_station_model_matches_the_base_frame_chain() -> None:
+    """CellArm's station-rooted 8-DOF model: J has the rail column (2.31) and, rotated into base
+    axes, is [J_RTU, J_B]; Φ1 is the tool's x in the base frame for either side."""
+    from controller.cell import kinematics
+    from controller.rail import system_jacobian_base
+
+    for arm in (LEFT, RIGHT):
+        kin = kinematics(arm, Q, np.zeros(7), 0.7, 0.0)
+        r_sb = station_base(arm.side, 0.7)[:3, :3]
+        assert np.allclose(np.kron(np.eye(2), r_sb.T) @ kin.j, system_jacobian_base(arm.wam.jacobian(Q)))
+        assert arm.tool_x_in_base(kin.p_st, 0.7) == pytest.approx(arm.wam.fk(Q)[0, 3])

@@ -54,13 +54,13 @@ def test_redundancy_torques_drive_the_secondary_variables(
     j = wam.jacobian(q)
     x_tool = wam.fk(q)[:3, 3]
     gains = NullspaceGains(k_offset=100.0, offset_des=x_tool[0] + 0.1, k_joint=0.0)
-    tau = redundancy_torque(j, x_tool, q, gains)
+    tau = redundancy_torque(j, j[0], x_tool[0], q, gains)
     assert tau[0] == 0.0  # (2.47): the rail column cancels
     assert np.allclose(tau[1:], j[0] * 100.0 * 0.1)
     q2 = q + 1e-4 * tau[1:]
     assert wam.fk(q2)[0, 3] > x_tool[0]
     gains = NullspaceGains(k_offset=0.0, k_joint=2.0, joint_des=q[4] - 0.2)
-    tau = redundancy_torque(j, x_tool, q, gains)
+    tau = redundancy_torque(j, j[0], x_tool[0], q, gains)
     assert np.allclose(tau, np.r_[np.zeros(5), -0.4, 0.0, 0.0])  # (2.48): entry 6 of [d, q]
 
 
