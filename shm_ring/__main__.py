@@ -128,15 +128,19 @@ async def _cycles(node: RingNode, clock: RealClock, a: argparse.Namespace, stop:
             node.arm_trigger(cycle + a.lead)
         if not reported and node.fired(cycle) and node.trigger is not None:
             reported = True
-            _emit("fired", cycle=cycle, t=clock.now(), index=node.trajectory_index(10**9, cycle),
+            _emit("fired", cycle=cycle, t=clock.now(), t_sched=t0 + k * a.period,
+                  index=node.trajectory_index(10**9, cycle),
                   trigger=[node.trigger.trigger_id, node.trigger.origin, node.trigger.cycle],
                   late=node.trigger.late_cycles)
         k += 1
 
 
 async def _watch_losses(node: RingNode, stop: asyncio.Event, exit_on_loss: bool) -> None:
+    seen = 0
     while True:
-        loss = await node.wait_peer_lost(timeout=3600.0)
+        await node.wait_until(lambda n=seen: len(node.losses) > n, timeout=3600.0)  # type: ignore[misc]
+        loss = node.losses[seen]
+        seen += 1
         _emit("lost", node=loss.node_id, reason=loss.reason, t=loss.at)
         if exit_on_loss:
             stop.set()

@@ -234,11 +234,22 @@ class RingNode:
         assert s.record is not None
         return s.record
 
-    async def wait_peer_lost(self, timeout: float) -> PeerLoss:
-        """The next peer loss (one not yet in :attr:`losses` when called)."""
-        known = len(self._losses)
-        await self.wait_until(lambda: len(self._losses) > known, timeout)
-        return self._losses[known]
+    async def wait_peer_lost(self, timeout: float, node_id: int | None = None) -> PeerLoss:
+        """The loss of a peer (``node_id``, or any) that is lost now; waits for one if none is.
+
+        A peer counts as lost from the moment it was reported (it was fresh, then went stale
+        or away) until it is fresh again. Raises ``LinkTimeout`` if none within ``timeout``.
+        """
+        def current() -> PeerLoss | None:
+            for loss in reversed(self._losses):
+                if (node_id is None or loss.node_id == node_id) and not self._slots[loss.node_id].was_fresh:
+                    return loss
+            return None
+
+        await self.wait_until(lambda: current() is not None, timeout)
+        loss = current()
+        assert loss is not None
+        return loss
 
     # -- RingSink (called by the backend on the loop thread) ---------------------------------
 
