@@ -55,7 +55,6 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass, field
-from typing import cast
 
 from wamcell.errors import ProtocolError
 
@@ -112,6 +111,10 @@ class Health(enum.IntFlag):
 _KNOWN_HEALTH = 0
 for _flag in Health:
     _KNOWN_HEALTH |= int(_flag)
+
+#: Lookups instead of enum construction on every decode (a record is decoded every cycle).
+_PHASES = {int(p): p for p in Phase}
+_HEALTHS = [Health(v) for v in range(_KNOWN_HEALTH + 1)]
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -180,24 +183,53 @@ def encode(record: RingRecord) -> bytes:
     Raises :class:`ProtocolError` for a value the layout cannot carry (out of range, wrong
     vector length, non-finite float, unknown phase or health bit); nothing is half-written.
     """
-    _check_header(record)
-    s = record.state
-    floats = (
-        _vec("object_pos", s.object_pos, 3)
-        + _vec("object_quat", s.object_quat, 4)
-        + _vec("object_twist", s.object_twist, 6)
-        + _vec("tool_pos", s.tool_pos, 3)
-        + _vec("tool_quat", s.tool_quat, 4)
-        + _vec("rail_pos", (s.rail_pos,), 1)
-    )
-    mask, offsets = _encode_offsets(record.offsets)
+    s, t = record.state, record.trigger
+    try:
+        floats = (s.object_pos + s.object_quat + s.object_twist + s.tool_pos + s.tool_quat
+                  + (s.rail_pos,))
+        mask, offsets = _encode_offsets(record.offsets)
+        ok = (len(floats) == 21 and _shapes_ok(s) and _header_ok(record)
+              and all(map(math.isfinite, floats)) and math.isfinite(record.timestamp)
+              and int(s.phase) in _PHASES and 0 <= int(s.health) <= _KNOWN_HEALTH)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        _explain_encode(record)  # raises ProtocolError naming the field
+        raise ProtocolError(f"ring record: cannot encode {record!r}")  # pragma: no cover
     payload = _PAYLOAD.pack(
-        MAGIC, LAYOUT_VERSION, RECORD_SIZE, record.node_id, _phase(s.phase), record.incarnation,
-        record.seq, record.cycle, _finite("timestamp", record.timestamp), _health(s.health),
-        record.trigger.trigger_id, record.trigger.origin, FLAG_HEARTBEAT if record.heartbeat else 0,
-        mask, record.trigger.cycle, *floats, *offsets,
+        MAGIC, LAYOUT_VERSION, RECORD_SIZE, record.node_id, int(s.phase), record.incarnation,
+        record.seq, record.cycle, record.timestamp, int(s.health), t.trigger_id, t.origin,
+        FLAG_HEARTBEAT if record.heartbeat else 0, mask, t.cycle, *floats, *offsets,
     )
     return payload + _CRC.pack(zlib.crc32(payload))
+
+
+def _shapes_ok(s: ArmState) -> bool:
+    return (len(s.object_pos), len(s.object_quat), len(s.object_twist), len(s.tool_pos),
+            len(s.tool_quat)) == (3, 4, 6, 3, 4)
+
+
+def _header_ok(r: RingRecord) -> bool:
+    t = r.trigger
+    return (0 <= r.node_id < MAX_NODES and 0 <= r.incarnation <= _U32 and 1 <= r.seq <= _U64
+            and 0 <= r.cycle <= _I64_MAX and 0 <= t.trigger_id <= _U32 and 0 <= t.origin < MAX_NODES
+            and NO_CYCLE <= t.cycle <= _I64_MAX
+            and all(type(v) is int for v in (r.node_id, r.incarnation, r.seq, r.cycle,
+                                              t.trigger_id, t.origin, t.cycle)))
+
+
+def _explain_encode(record: RingRecord) -> None:
+    """The slow path of :func:`encode`: find the first bad field and raise for it."""
+    _check_header(record)
+    s = record.state
+    for name, values, n in (("object_pos", s.object_pos, 3), ("object_quat", s.object_quat, 4),
+                            ("object_twist", s.object_twist, 6), ("tool_pos", s.tool_pos, 3),
+                            ("tool_quat", s.tool_quat, 4), ("rail_pos", (s.rail_pos,), 1)):
+        _vec(name, tuple(values), n)
+    _finite("timestamp", record.timestamp)
+    _decode_phase(int(s.phase))
+    _decode_health(int(s.health))
+    _encode_offsets(record.offsets)
 
 
 def decode(data: bytes | bytearray | memoryview) -> RingRecord:
@@ -217,30 +249,42 @@ def decode(data: bytes | bytearray | memoryview) -> RingRecord:
         )
     if len(raw) != RECORD_SIZE:
         raise ProtocolError(f"ring record: {len(raw)} bytes, expected {RECORD_SIZE}")
-    payload, (crc,) = raw[:-_CRC.size], _CRC.unpack(raw[-_CRC.size:])
-    if (computed := zlib.crc32(payload)) != crc:
+    (crc,) = _CRC.unpack_from(raw, _PAYLOAD.size)
+    if (computed := zlib.crc32(memoryview(raw)[:_PAYLOAD.size])) != crc:
         raise ProtocolError(f"ring record: CRC mismatch (got {crc:#010x}, computed {computed:#010x})")
+    v = _PAYLOAD.unpack_from(raw)
     (_, _, size, node_id, phase, incarnation, seq, cycle, timestamp, health,
-     trigger_id, origin, flags, mask, trigger_cycle, *floats) = _PAYLOAD.unpack(payload)
+     trigger_id, origin, flags, mask, trigger_cycle) = v[:15]
+    f = v[15:]
     if size != RECORD_SIZE:
         raise ProtocolError(f"ring record: size field {size}, expected {RECORD_SIZE}")
     if flags & ~_KNOWN_FLAGS:
         raise ProtocolError(f"ring record: unknown flag bits {flags & ~_KNOWN_FLAGS:#x}")
-    state = ArmState(
-        phase=_decode_phase(phase),
-        health=_decode_health(health),
-        object_pos=cast(Vec3, _vec("object_pos", tuple(floats[0:3]), 3)),
-        object_quat=cast(Quat, _vec("object_quat", tuple(floats[3:7]), 4)),
-        object_twist=cast(Vec6, _vec("object_twist", tuple(floats[7:13]), 6)),
-        tool_pos=cast(Vec3, _vec("tool_pos", tuple(floats[13:16]), 3)),
-        tool_quat=cast(Quat, _vec("tool_quat", tuple(floats[16:20]), 4)),
-        rail_pos=_finite("rail_pos", floats[20]),
-    )
-    record = RingRecord(node_id, incarnation, seq, cycle, _finite("timestamp", timestamp),
+    if not (math.isfinite(timestamp) and all(map(math.isfinite, f))):
+        _explain_floats(timestamp, f)
+    state = ArmState(_decode_phase(phase), _decode_health(health), f[0:3], f[3:7], f[7:13],
+                     f[13:16], f[16:20], f[20])
+    record = RingRecord(node_id, incarnation, seq, cycle, timestamp,
                         TriggerWire(trigger_id, origin, trigger_cycle), state, bool(flags & FLAG_HEARTBEAT),
-                        _decode_offsets(mask, floats[21:]))
-    _check_header(record)
+                        _decode_offsets(mask, f[21:]))
+    if not _header_ok(record):
+        _check_header(record)
     return record
+
+
+#: Names of the float fields of the layout, in order, with their counts.
+_FLOAT_FIELDS = (("object_pos", 3), ("object_quat", 4), ("object_twist", 6), ("tool_pos", 3),
+                 ("tool_quat", 4), ("rail_pos", 1))
+
+
+def _explain_floats(timestamp: float, floats: tuple[float, ...]) -> None:
+    _finite("timestamp", timestamp)
+    i = 0
+    for name, n in _FLOAT_FIELDS:
+        _vec(name, floats[i:i + n], n)
+        i += n
+    for node, value in enumerate(floats[i:]):
+        _finite(f"offsets[{node}]", value)
 
 
 def _check_header(r: RingRecord) -> None:
@@ -266,17 +310,20 @@ def _encode_offsets(pairs: tuple[tuple[int, float], ...]) -> tuple[int, list[flo
         if not (isinstance(node, int) and 0 <= node < MAX_NODES) or mask & (1 << node):
             raise ProtocolError(f"ring record: offsets node {node!r} (expected distinct 0..{MAX_NODES - 1})")
         mask |= 1 << node
-        values[node] = _finite(f"offsets[{node}]", value)
+        values[node] = value
+    if any(not math.isfinite(v) for v in values):
+        bad = next(n for n, v in enumerate(values) if not math.isfinite(v))
+        raise ProtocolError(f"ring record: offsets[{bad}] = {values[bad]!r} (expected a finite number)")
     if list(pairs) != sorted(pairs):
         raise ProtocolError("ring record: offsets not in ascending node order")
     return mask, values
 
 
-def _decode_offsets(mask: int, values: list[float]) -> tuple[tuple[int, float], ...]:
+def _decode_offsets(mask: int, values: tuple[float, ...]) -> tuple[tuple[int, float], ...]:
     pairs = []
     for node, value in enumerate(values):
         if mask & (1 << node):
-            pairs.append((node, _finite(f"offsets[{node}]", value)))
+            pairs.append((node, value))
         elif value != 0.0:
             raise ProtocolError(f"ring record: offsets[{node}] = {value!r} but not flagged set")
     return tuple(pairs)
@@ -289,27 +336,19 @@ def _vec(name: str, values: tuple[float, ...], n: int) -> tuple[float, ...]:
 
 
 def _finite(name: str, value: float) -> float:
-    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
+    if not isinstance(value, int | float) or not math.isfinite(value):
         raise ProtocolError(f"ring record: {name} = {value!r} (expected a finite number)")
     return float(value)
 
 
-def _phase(phase: Phase) -> int:
-    return int(_decode_phase(int(phase)))
-
-
 def _decode_phase(value: int) -> Phase:
-    try:
-        return Phase(value)
-    except ValueError:
-        raise ProtocolError(f"ring record: unknown phase {value}") from None
-
-
-def _health(health: Health) -> int:
-    return int(_decode_health(int(health)))
+    phase = _PHASES.get(value)
+    if phase is None:
+        raise ProtocolError(f"ring record: unknown phase {value}")
+    return phase
 
 
 def _decode_health(value: int) -> Health:
     if value & ~_KNOWN_HEALTH:
         raise ProtocolError(f"ring record: unknown health bits {value & ~_KNOWN_HEALTH:#x}")
-    return Health(value)
+    return _HEALTHS[value]

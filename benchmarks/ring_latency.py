@@ -1,0 +1,116 @@
+"""Write->visible latency of the shm_ring between two processes on one host.
+
+A writer process (``python -m shm_ring run``, node 1) publishes one record per 2 ms control
+cycle, stamping it with ``time.monotonic()``; this process (node 0) records, for every record,
+the moment the record is stored in its ring slot on the event loop — after zenoh, the SHM
+segment (or TCP), the hop from zenoh's thread to the loop and the decode — minus the stamp.
+Both sides read the same CLOCK_MONOTONIC, so the difference is the one-way latency.
+
+Two placements, pinned with ``os.sched_setaffinity`` (ARCHITECTURE "Timing": waking a thread
+on the other vCPU costs 40-50 us): both processes on one core, and on two cores. Prints one
+line per placement, then the worse placement's ``median_us=`` and, last, ``p99_us=``.
+
+    PYTHONPATH=$PWD python benchmarks/ring_latency.py [--samples 2000] [--no-shm] [--lowlatency]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import statistics
+import sys
+from dataclasses import dataclass
+
+from shm_ring.config import RingConfig, ZenohConfig
+from shm_ring.node import RingNode
+from shm_ring.record import RingRecord
+from shm_ring.zenoh_backend import ZenohBackend
+from wamcell.clock import RealClock
+
+WARMUP = 100
+
+
+@dataclass(frozen=True)
+class Figures:
+    placement: str
+    cpus: tuple[int, int]
+    samples: int
+    median_us: float
+    p99_us: float
+    max_us: float
+
+    def line(self) -> str:
+        return (f"placement={self.placement} cpus=writer:{self.cpus[0]},reader:{self.cpus[1]} "
+                f"samples={self.samples} median_us={self.median_us:.1f} p99_us={self.p99_us:.1f} "
+                f"max_us={self.max_us:.1f}")
+
+
+async def measure(placement: str, writer_cpu: int, reader_cpu: int, a: argparse.Namespace) -> Figures:
+    """One run: a writer child on ``writer_cpu``, this process reading on ``reader_cpu``."""
+    os.sched_setaffinity(0, {reader_cpu})
+    cfg = RingConfig(node_id=0, nodes=(0, 1), name="bench", stale_after_s=1.0, watch_period_s=0.1,
+                     heartbeat_s=0.2,
+                     zenoh=ZenohConfig(listen=("tcp/127.0.0.1:0",), shared_memory=not a.no_shm,
+                                       lowlatency=a.lowlatency))
+    backend = ZenohBackend(cfg.zenoh, cfg.name)
+    latencies: list[float] = []
+
+    def on_record(record: RingRecord, received_at: float) -> None:
+        if not record.heartbeat:
+            latencies.append(received_at - record.timestamp)
+
+    async with RingNode(cfg, backend, RealClock(spin_s=0)) as node:
+        node.add_listener(on_record)
+        [endpoint] = backend.locators()
+        flags = ["--no-shm"] if a.no_shm else []
+        writer = await asyncio.create_subprocess_exec(
+            sys.executable, "-m", "shm_ring", "run", "--node", "1", "--name", "bench",
+            "--connect", endpoint, "--cycles", str(a.samples + WARMUP), "--period", "0.002",
+            "--stale-after", "1.0", "--cpu", str(writer_cpu), *flags,
+            stdout=asyncio.subprocess.DEVNULL, env=os.environ.copy())
+        try:
+            await asyncio.wait_for(writer.wait(), timeout=60 + a.samples * 0.01)
+        finally:
+            if writer.returncode is None:
+                writer.kill()
+                await writer.wait()
+    if writer.returncode != 0 or len(latencies) < WARMUP + 10:
+        raise SystemExit(f"writer failed (status {writer.returncode}, {len(latencies)} samples)")
+    us = sorted(x * 1e6 for x in latencies[WARMUP:])
+    return Figures(placement, (writer_cpu, reader_cpu), len(us), statistics.median(us),
+                   statistics.quantiles(us, n=100)[98], us[-1])
+
+
+async def main_async(a: argparse.Namespace) -> int:
+    cpus = sorted(os.sched_getaffinity(0))
+    placements = [("same_core", cpus[0], cpus[0])]
+    if len(cpus) > 1:
+        placements.append(("cross_core", cpus[0], cpus[1]))
+    else:
+        print("placement=cross_core skipped: only one CPU available")
+    results = []
+    try:
+        for name, w, r in placements:
+            fig = await measure(name, w, r, a)
+            print(fig.line(), flush=True)
+            results.append(fig)
+    finally:
+        os.sched_setaffinity(0, cpus)
+    transport = ("tcp" if a.no_shm else "shm") + ("+lowlatency" if a.lowlatency else "")
+    print(f"transport={transport} summary=worse placement")
+    print(f"median_us={max(f.median_us for f in results):.1f}")
+    print(f"p99_us={max(f.p99_us for f in results):.1f}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--samples", type=int, default=2000, help="records per placement (2 ms apart)")
+    p.add_argument("--no-shm", action="store_true", help="plain TCP instead of zenoh shared memory")
+    p.add_argument("--lowlatency", action="store_true", help="zenoh's low-latency transport")
+    return asyncio.run(main_async(p.parse_args(argv)))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
