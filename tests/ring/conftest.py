@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator
 
 import pytest
-from ring_procs import NodeProc
-
-Spawn = Callable[..., Awaitable[NodeProc]]
+from ring_procs import NodeProc, Spawn
 
 
 @pytest.fixture

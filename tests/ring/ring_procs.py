@@ -9,6 +9,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from collections.abc import Awaitable, Callable
 from typing import Any
 
 
@@ -91,3 +92,7 @@ def netns_unavailable() -> str | None:
         return f"ip netns add is not permitted here: {r.stderr.strip()}"
     subprocess.run(["ip", "netns", "del", probe], capture_output=True, check=False)
     return None
+
+
+#: The ``spawn`` fixture (tests/ring/conftest.py): start a child node, reaped at teardown.
+Spawn = Callable[..., Awaitable[NodeProc]]

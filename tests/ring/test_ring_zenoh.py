@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import Spawn
+from ring_procs import Spawn
 
 from shm_ring.config import RingConfig, ZenohConfig
 from shm_ring.node import RingNode

@@ -14,8 +14,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from conftest import Spawn
-from ring_procs import netns_unavailable
+from ring_procs import Spawn, netns_unavailable
 
 pytestmark = pytest.mark.integration
 
