@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from shm_ring.backend import RingSink
+from shm_ring.config import MemoryConfig
 from wamcell.errors import LinkClosed, LinkError
 
 #: A delivery: called with the receiving node's sink.
@@ -39,6 +40,11 @@ class MemoryRing:
             raise ValueError(f"latency_s must be within 0..1 s, got {latency_s}")
         self.latency_s = latency_s
         self._members: dict[int, _Member] = {}
+
+    @classmethod
+    def from_config(cls, config: MemoryConfig) -> MemoryRing:
+        """The ring of ``[ring.memory]`` (the runner makes one per process, shared by all nodes)."""
+        return cls(config.latency_s)
 
     def backend(self, node_id: int) -> MemoryBackend:
         """A backend for one node of this ring (``node_id`` must match ``RingNode``'s)."""

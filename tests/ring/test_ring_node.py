@@ -283,3 +283,23 @@ def test_wait_until_times_out_with_a_link_timeout() -> None:
             with pytest.raises(LinkTimeout):
                 await a.wait_until(lambda: False, 0.01)
     run_sim(body())
+
+
+def test_factory_picks_the_backend_by_config() -> None:
+    import subprocess
+    import sys
+
+    from shm_ring import MemoryConfig, MemoryRing, make_backend, make_node
+    from shm_ring.memory import MemoryBackend
+    from wamcell.errors import ConfigError
+
+    ring = MemoryRing.from_config(MemoryConfig(latency_s=0.001))
+    assert ring.latency_s == 0.001
+    node = make_node(sim_config(1), SimClock(), memory=ring)
+    assert isinstance(node._backend, MemoryBackend) and node.node_id == 1
+    with pytest.raises(ConfigError, match="MemoryRing"):
+        make_backend(sim_config(0))
+    # The simulated-time runner never loads zenoh: importing shm_ring does not.
+    out = subprocess.run([sys.executable, "-c", "import sys, shm_ring; print('zenoh' in sys.modules)"],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
