@@ -52,10 +52,15 @@ def zenoh_settings(cfg: ZenohConfig) -> dict[str, Any]:
         "transport/link/tx/lease": round(cfg.lease_s * 1000),
         "transport/unicast/lowlatency": cfg.lowlatency,
         "transport/unicast/qos/enabled": not cfg.lowlatency,
-        # Read-only admin space: lets locators() report the port bound for "tcp/...:0".
-        "adminspace/enabled": True,
+        # Read-only admin space, only when a port is left to the OS ("tcp/...:0"): it is how
+        # locators() learns the port actually bound.
+        "adminspace/enabled": _picks_port(cfg),
         "adminspace/permissions": {"read": True, "write": False},
     }
+
+
+def _picks_port(cfg: ZenohConfig) -> bool:
+    return any(ep.split("#", 1)[0].endswith(":0") for ep in cfg.listen)
 
 
 def zenoh_config(cfg: ZenohConfig) -> zenoh.Config:
@@ -95,12 +100,17 @@ class ZenohBackend:
             if removed:
                 log.info("removed %d stale zenoh shm segment(s): %s", len(removed), [p.name for p in removed])
         self._loop, self._sink = asyncio.get_running_loop(), sink
+        opening = self._loop.run_in_executor(None, zenoh.open, zenoh_config(cfg))
         try:
-            self._session = await asyncio.wait_for(
-                self._loop.run_in_executor(None, zenoh.open, zenoh_config(cfg)), cfg.open_timeout_s)
-        except (zenoh.ZError, TimeoutError) as e:
+            self._session = await asyncio.wait_for(asyncio.shield(opening), cfg.open_timeout_s)
+        except BaseException as e:
             self._closed = True
-            raise LinkError(f"zenoh ring: cannot open session ({cfg.listen=}, {cfg.connect=}): {e}") from e
+            # The thread cannot be stopped: a session it opens later is closed when it arrives.
+            opening.add_done_callback(_close_late_session)
+            if isinstance(e, zenoh.ZError | TimeoutError):
+                raise LinkError(f"zenoh ring: cannot open session (listen {list(cfg.listen)}, "
+                                f"connect {list(cfg.connect)}): {e}") from e
+            raise
         self._finalizer = weakref.finalize(self, _close_session, self._session)
         try:
             self._declare(node_id)
@@ -152,9 +162,11 @@ class ZenohBackend:
         self._session = self._provider = None
 
     def locators(self) -> list[str]:
-        """The endpoints this session actually listens on (ports resolved), from the admin space."""
+        """The endpoints this session listens on, with ports chosen by the OS resolved."""
         if self._session is None:
             raise LinkClosed("zenoh ring: not open")
+        if not _picks_port(self.config):
+            return list(self.config.listen)
         zid = str(self._session.zid())
         for reply in self._session.get(f"@/{zid}/peer", timeout=2.0):
             if reply.ok is not None:
@@ -191,6 +203,11 @@ def _node_of(key: str) -> int:
     """Node id from the last key chunk; -1 for a foreign key (counted as such by the node)."""
     last = key.rsplit("/", 1)[-1]
     return int(last) if last.isdigit() else -1
+
+
+def _close_late_session(opening: asyncio.Future[Any]) -> None:
+    if not opening.cancelled() and opening.exception() is None:
+        _close_session(opening.result())
 
 
 def _close_session(session: Any) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import os
 import signal
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -171,3 +173,26 @@ def test_zenoh_config_dataclass_is_frozen() -> None:
     cfg = ZenohConfig()
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.lease_s = 2.0  # type: ignore[misc]
+
+
+def test_open_timeout_is_a_link_error_and_the_process_still_exits() -> None:
+    # In a child, so that a session opened by the executor thread after the timeout cannot
+    # outlive the test (the backend closes it when it arrives).
+    script = (
+        "import asyncio\n"
+        "from shm_ring.config import ZenohConfig\n"
+        "from shm_ring.zenoh_backend import ZenohBackend\n"
+        "from wamcell.errors import LinkError\n"
+        "async def main():\n"
+        "    b = ZenohBackend(ZenohConfig(listen=('tcp/127.0.0.1:0',), open_timeout_s=1e-6), 'late')\n"
+        "    try:\n"
+        "        await b.open(0, None)\n"
+        "    except LinkError as e:\n"
+        "        print('LinkError', e)\n"
+        "    await asyncio.sleep(1.0)\n"   # the session arrives meanwhile and is closed
+        "asyncio.run(main())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60,
+                         check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("LinkError zenoh ring: cannot open session")
