@@ -38,6 +38,9 @@ def test_settings_are_explicit_unicast_peer_only() -> None:
     assert s["transport/shared_memory/enabled"] is True and s["transport/link/tx/lease"] == 1000
     # No endpoints given means none: zenoh's default would listen on every interface.
     assert zenoh_settings(ZenohConfig())["listen/endpoints"] == []
+    # The (read-only) admin space is on only to learn an OS-chosen port.
+    assert s["adminspace/enabled"] is True and s["adminspace/permissions"]["write"] is False
+    assert zenoh_settings(ZenohConfig(listen=("tcp/127.0.0.1:7447",)))["adminspace/enabled"] is False
 
 
 @pytest.mark.parametrize("endpoint", [
