@@ -16,16 +16,34 @@ import numpy.typing as npt
 
 from emulators.plant.plant import Plant
 from wamcell.clock import Clock
+from wamcell.errors import ConfigError
+from wamcell.transmission import Transmission, thesis_transmission
 
 Vector = npt.NDArray[np.float64]
 
 
 class ArmPort:
-    """One arm's joints (JointPlant): angles as the encoders see them, torques in N·m."""
+    """One arm's joints (JointPlant): angles as the encoders see them, torques in N·m.
 
-    def __init__(self, plant: Plant, arm: int) -> None:
+    With a ``transmission`` (``wamcell.transmission``, Table A.1) it also reads the motor
+    encoders: :meth:`motor_counts` is floor(j2pp·q), 4096 counts per motor revolution (3.1.2).
+    """
+
+    def __init__(self, plant: Plant, arm: int, transmission: Transmission | None = None) -> None:
         self._plant, self._arm = plant, arm
         self.dof: int = plant.cell.arms[arm].dof
+        if transmission is not None and transmission.dof != self.dof:
+            raise ConfigError(f"transmission for {transmission.dof} joints on a {self.dof}-joint "
+                              "arm", key="transmission", value=transmission.dof,
+                              expected=f"{self.dof} joints")
+        self._tr = transmission
+
+    def motor_counts(self) -> tuple[int, ...]:
+        """Motor encoder counts now (quantised); ConfigError if the port has no transmission."""
+        if self._tr is None:
+            raise ConfigError("this arm port has no transmission", key="transmission",
+                              value=None, expected="a Transmission")
+        return self._tr.joints_to_counts(self.joint_positions())
 
     def joint_positions(self) -> Vector:
         self._plant.sync()
@@ -59,10 +77,18 @@ class RailPort:
         self._plant.set_rail_force(self._arm, force)
 
 
-def ports(plant: Plant) -> dict[str, tuple[ArmPort, RailPort | None]]:
-    """The device ports by arm name (``"left"``, ``"right"``); rail None for an arm without."""
-    return {a.name: (ArmPort(plant, i), RailPort(plant, i) if a.has_rail else None)
-            for i, a in enumerate(plant.cell.arms)}
+def ports(plant: Plant, transmission: Transmission | None = None
+          ) -> dict[str, tuple[ArmPort, RailPort | None]]:
+    """The device ports by arm name (``"left"``, ``"right"``); rail None for an arm without.
+
+    ``transmission`` defaults to the thesis' (Table A.1 via (A.2)) for 7-joint arms.
+    """
+    out = {}
+    for i, a in enumerate(plant.cell.arms):
+        tr = transmission if transmission is not None else (
+            thesis_transmission() if a.dof == 7 else None)
+        out[a.name] = (ArmPort(plant, i, tr), RailPort(plant, i) if a.has_rail else None)
+    return out
 
 
 async def run_plant(plant: Plant, clock: Clock, period: float,
@@ -72,6 +98,9 @@ async def run_plant(plant: Plant, clock: Clock, period: float,
     ``started`` (if given) is set once the plant follows the clock, so devices may start.
     Under :class:`~wamcell.clock.SimEventLoop` the run is deterministic.
     """
+    if not period > 0:
+        raise ConfigError(f"plant period = {period!r} s", key="period", value=period,
+                          expected="a number > 0")
     plant.attach_clock(clock.now)
     if started is not None:
         started.set()

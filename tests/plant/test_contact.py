@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
-from conftest import ConfigMaker
 
-from emulators.plant.config import BarConfig, CornerConfig, GraspConfig, Pose
+from emulators.plant.config import BarConfig, CornerConfig, GraspConfig, PlantConfig, Pose
 from emulators.plant.contact import Bar, Corner
 from emulators.plant.wam_cell import wam_cell
 
@@ -81,7 +82,7 @@ def test_bar_pushes_back_with_its_stiffness() -> None:
     assert off_centre == pytest.approx([0.0, 0.0, -0.2 * 1e5 * delta])  # yaw moment, z of {S}
 
 
-def test_object_rests_on_the_corner_floor_at_mg_over_k(ideal: ConfigMaker) -> None:
+def test_object_rests_on_the_corner_floor_at_mg_over_k(ideal: Callable[..., PlantConfig]) -> None:
     # the stand is gone: the object drops onto the floor of a fixed corner just beneath it
     corner = CornerConfig(position=(0.0, 0.2, 0.6 - R), movable=False)
     plant = wam_cell(ideal(corner=corner, grasp=GraspConfig(stand=False)))
@@ -95,7 +96,7 @@ def test_object_rests_on_the_corner_floor_at_mg_over_k(ideal: ConfigMaker) -> No
 
 
 @pytest.mark.parametrize(("push", "moves"), [(20.0, False), (60.0, True)])
-def test_corner_slides_only_when_pushed_too_hard(ideal: ConfigMaker, push: float,
+def test_corner_slides_only_when_pushed_too_hard(ideal: Callable[..., PlantConfig], push: float,
                                                  moves: bool) -> None:
     # object lying in the corner; push it into the wall (+y) with a constant force.
     # Threshold: static_friction * (block + object weight) = 0.5 * 6.78 * 9.81 = 33 N.

@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ConfigMaker
 
-from emulators.plant.config import GraspConfig, Pose
+from emulators.plant.config import GraspConfig, PlantConfig, Pose
 from emulators.plant.wam_cell import base_placements, gravity_torques, wam_cell
 from wamcell.errors import DeviceError
 
 
-def test_bases_sit_where_3_3_and_3_4_put_them(ideal: ConfigMaker) -> None:
+def test_bases_sit_where_3_3_and_3_4_put_them(ideal: Callable[..., PlantConfig]) -> None:
     plant = wam_cell(ideal())
     left, right = base_placements()
     d = plant.rail_position(0)
@@ -27,7 +28,7 @@ def test_bases_sit_where_3_3_and_3_4_put_them(ideal: ConfigMaker) -> None:
     assert left.rotation == pytest.approx(np.eye(3)) and right.translation[0] == 2.3728
 
 
-def test_hands_start_at_their_nominal_grasps(ideal: ConfigMaker) -> None:
+def test_hands_start_at_their_nominal_grasps(ideal: Callable[..., PlantConfig]) -> None:
     plant = wam_cell(ideal(), grasped=True)
     truth = plant.truth()
     assert truth.grasp_engaged == (True, True) and not truth.stand_holds
@@ -37,7 +38,7 @@ def test_hands_start_at_their_nominal_grasps(ideal: ConfigMaker) -> None:
         assert frame is not None and frame.translation == pytest.approx([x, 0.0, 0.6], abs=1e-8)
 
 
-def test_gravity_compensated_arms_stay_still(ideal: ConfigMaker) -> None:
+def test_gravity_compensated_arms_stay_still(ideal: Callable[..., PlantConfig]) -> None:
     plant = wam_cell(ideal())
     q0 = plant.q
     for arm in (0, 1):
@@ -47,14 +48,14 @@ def test_gravity_compensated_arms_stay_still(ideal: ConfigMaker) -> None:
     assert np.abs(plant.v).max() < 1e-9
 
 
-def test_uncompensated_arms_fall(ideal: ConfigMaker) -> None:
+def test_uncompensated_arms_fall(ideal: Callable[..., PlantConfig]) -> None:
     plant = wam_cell(ideal())
     q0 = plant.q
     plant.step(0.1)
     assert np.abs(plant.q - q0).max() > 1e-3
 
 
-def test_energy_is_conserved_without_friction_or_torques(ideal: ConfigMaker) -> None:
+def test_energy_is_conserved_without_friction_or_torques(ideal: Callable[..., PlantConfig]) -> None:
     plant = wam_cell(ideal(), grasped=True)
     e0 = plant.energy()
     errors, kinetic = [], []
@@ -68,7 +69,7 @@ def test_energy_is_conserved_without_friction_or_torques(ideal: ConfigMaker) -> 
 
 
 @pytest.mark.parametrize("spin", [0.0, 0.05])
-def test_constant_wrench_moves_the_free_object_as_f_equals_ma(free_object: ConfigMaker,
+def test_constant_wrench_moves_the_free_object_as_f_equals_ma(free_object: Callable[..., PlantConfig],
                                                               spin: float) -> None:
     plant = wam_cell(free_object())
     obj = plant.cfg.object
@@ -90,7 +91,7 @@ def test_constant_wrench_moves_the_free_object_as_f_equals_ma(free_object: Confi
     assert truth.object_twist[5] == pytest.approx(moment[2] / obj.inertia[2] * t, rel=1e-9)
 
 
-def test_grasp_out_of_reach_is_refused_and_nothing_changes(ideal: ConfigMaker) -> None:
+def test_grasp_out_of_reach_is_refused_and_nothing_changes(ideal: Callable[..., PlantConfig]) -> None:
     far = GraspConfig(stand_pose=Pose(position=(0.0, 0.3, 0.6)))
     plant = wam_cell(ideal(grasp=far), grasped=False)
     # put the arms where they grasp an object at y = 0: 0.3 m short of this one
@@ -106,7 +107,7 @@ def test_grasp_out_of_reach_is_refused_and_nothing_changes(ideal: ConfigMaker) -
     assert np.array_equal(plant.q, before)
 
 
-def test_release_hands_back_to_the_stand(ideal: ConfigMaker) -> None:
+def test_release_hands_back_to_the_stand(ideal: Callable[..., PlantConfig]) -> None:
     plant = wam_cell(ideal(), grasped=True)
     plant.step(0.05)
     plant.release(0)
@@ -121,7 +122,7 @@ def test_release_hands_back_to_the_stand(ideal: ConfigMaker) -> None:
     assert plant.truth().object_pose == pytest.approx(pose, abs=1e-9)
 
 
-def test_grasp_drift_shrinks_with_the_step(ideal: ConfigMaker) -> None:
+def test_grasp_drift_shrinks_with_the_step(ideal: Callable[..., PlantConfig]) -> None:
     drifts = []
     for h in (0.001, 0.0005, 0.00025):
         plant = wam_cell(ideal(substep=h), grasped=True)
@@ -134,7 +135,7 @@ def test_grasp_drift_shrinks_with_the_step(ideal: ConfigMaker) -> None:
     assert drifts[1] < 1e-4  # m, at the default step, falling freely for 0.2 s
 
 
-def test_hand_wrenches_obey_newton_on_the_object(ideal: ConfigMaker) -> None:
+def test_hand_wrenches_obey_newton_on_the_object(ideal: Callable[..., PlantConfig]) -> None:
     plant = wam_cell(ideal(), grasped=True)
     plant.step(plant.substep)  # one substep from rest: a = v / h exactly
     truth = plant.truth()
