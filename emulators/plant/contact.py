@@ -9,10 +9,13 @@ of each substep (explicit); the plant's substep keeps ω·h small for the stiffn
 
 Each body returns the wrench on the object in {S} -- force, and moment about the object
 frame origin -- and keeps a :class:`ContactReport` of the last evaluation for ground truth.
+A broad phase in plain floats (:meth:`near`, on the pipe axis end points) skips the numpy work
+while the object is away, which is most of the time; then :meth:`clear` records "no contact".
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -24,6 +27,7 @@ from emulators.plant.geometry import closest_points_segments, rot_z
 
 Vector = npt.NDArray[np.float64]
 Matrix = npt.NDArray[np.float64]
+Point = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -72,11 +76,13 @@ class Corner:
     name = "corner"
 
     def __init__(self, cfg: CornerConfig, offset: tuple[float, float, float, float],
-                 radius: float, gravity: float) -> None:
+                 pipe: Matrix, radius: float, gravity: float) -> None:
         self.cfg = cfg
-        self._r = radius
+        self._pipe, self._ends, self._r = pipe, pipe[[0, -1]], radius
         self._g = gravity
-        self._rot = rot_z(cfg.yaw + offset[3])
+        yaw = cfg.yaw + offset[3]
+        self._rot = rot_z(yaw)
+        self._cos, self._sin = math.cos(yaw), math.sin(yaw)
         self._origin0 = np.array(cfg.position) + np.array(offset[:3])
         self._shift = np.zeros(2)
         self._vel = np.zeros(2)
@@ -94,46 +100,79 @@ class Corner:
         """Corner frame axes in {S} (x along the edge, wall normal -y, floor normal +z)."""
         return self._rot.copy()
 
-    def wrench(self, pts: Matrix, center: Vector, v_o: Vector, w: Vector) -> tuple[Vector, Vector]:
-        """Wrench on the object from the pipe axis points ``pts`` (n, 3, {S}); see module doc."""
+    def near(self, e0: Point, e1: Point) -> bool:
+        """Broad phase, in plain floats: can the pipe axis e0-e1 ({S}) touch a face?
+
+        The axis' bounding box in the corner frame against the floor and wall slabs, each
+        grown by the pipe radius. False means no contact for sure (call :meth:`clear`).
+        """
         cfg, r = self.cfg, self._r
+        ox, oy = self._origin0[0] + self._shift[0], self._origin0[1] + self._shift[1]
+        oz, c, s = self._origin0[2], self._cos, self._sin
+        xs, ys, zs = [], [], []
+        for px, py, pz in (e0, e1):
+            dx, dy = px - ox, py - oy
+            xs.append(c * dx + s * dy)
+            ys.append(c * dy - s * dx)
+            zs.append(pz - oz)
+        if min(xs) > cfg.half_width or max(xs) < -cfg.half_width:
+            return False
+        lo_y, hi_y, lo_z, hi_z = min(ys), max(ys), min(zs), max(zs)
+        floor = hi_y >= -cfg.depth and lo_y <= r and lo_z < r and hi_z > -r
+        wall = lo_y < r and hi_y > -r and lo_z <= cfg.height and hi_z >= -r
+        return bool(floor or wall)
+
+    def wrench(self, rot: Matrix, center: Vector, v_o: Vector, w: Vector
+               ) -> tuple[Vector, Vector]:
+        """Wrench on the object at pose (``rot``, ``center``) moving with (``v_o``, ``w``)."""
+        cfg, r = self.cfg, self._r
+        pts = center + self._pipe @ rot.T
         local = (pts - self.origin) @ self._rot
         inside = np.abs(local[:, 0]) <= cfg.half_width
         floor = inside & (local[:, 1] <= r) & (local[:, 1] >= -cfg.depth) \
             & (local[:, 2] < r) & (local[:, 2] > -r)
         wall = inside & (local[:, 2] <= cfg.height) & (local[:, 2] >= -r) \
             & (local[:, 1] > -r) & (local[:, 1] < r)
-        n_floor, n_wall = self._rot[:, 2], -self._rot[:, 1]
-        normals = np.vstack([np.tile(n_floor, (int(floor.sum()), 1)),
-                             np.tile(n_wall, (int(wall.sum()), 1))])
+        n_f, n_w = int(floor.sum()), int(wall.sum())
+        if n_f + n_w == 0:
+            return self._no_contact()
+        normals = np.empty((n_f + n_w, 3))
+        normals[:n_f], normals[n_f:] = self._rot[:, 2], -self._rot[:, 1]
         pen = np.concatenate([r - local[floor, 2], r + local[wall, 1]])
-        axis_pts = np.vstack([pts[floor], pts[wall]])
-        if pen.size == 0:
-            self._push = np.zeros(3)
-            self.report = ContactReport(self.name, displacement=self._displacement())
-            return np.zeros(3), np.zeros(3)
-        cpts = axis_pts - r * normals
+        cpts = np.concatenate([pts[floor], pts[wall]]) - r * normals
         arm = cpts - center
         vel = v_o + np.cross(w, arm)
         f = _point_forces(normals, pen, vel, k=cfg.stiffness, c=cfg.damping, mu=cfg.friction,
                           v_s=cfg.slip_velocity)
         force, moment = f.sum(axis=0), np.cross(arm, f).sum(axis=0)
         self._push = -force
-        self.report = ContactReport(self.name, force, moment, int(pen.size), float(pen.max()),
+        self.report = ContactReport(self.name, force, moment, n_f + n_w, float(pen.max()),
                                     self._displacement())
         return force, moment
 
     def _displacement(self) -> Vector:
         return np.array([self._shift[0], self._shift[1], 0.0])
 
+    def clear(self) -> None:
+        """No contact this substep."""
+        if self.report.points:
+            self._push = np.zeros(3)
+            self.report = ContactReport(self.name, displacement=self._displacement())
+
+    def _no_contact(self) -> tuple[Vector, Vector]:
+        self.clear()
+        return np.zeros(3), np.zeros(3)
+
     def advance(self, h: float) -> None:
         """Stick/slip of the block over one substep under the last push of the object."""
         cfg = self.cfg
         if not cfg.movable:
             return
+        speed = math.hypot(self._vel[0], self._vel[1])
+        if speed == 0.0 and not self._push.any():
+            return
         normal = max(cfg.block_mass * self._g - self._push[2], 0.0)
         f_h = self._push[:2]
-        speed = math.hypot(self._vel[0], self._vel[1])
         if speed == 0.0:
             mag = math.hypot(f_h[0], f_h[1])
             if mag <= cfg.static_friction * normal:
@@ -146,6 +185,7 @@ class Corner:
             new_vel = np.zeros(2)
         self._vel = new_vel
         self._shift = self._shift + h * new_vel
+        self.report = dataclasses.replace(self.report, displacement=self._displacement())
 
 
 class Bar:
@@ -153,24 +193,25 @@ class Bar:
 
     name = "bar"
 
-    def __init__(self, cfg: BarConfig, radius: float) -> None:
+    def __init__(self, cfg: BarConfig, pipe: Matrix, radius: float) -> None:
         self.cfg = cfg
-        self._r = radius
+        self._ends, self._r = pipe[[0, -1]], radius
         x, y = cfg.position
         self._p0 = np.array([x, y, cfg.z_range[0]])
         self._p1 = np.array([x, y, cfg.z_range[1]])
         self.report = ContactReport(self.name)
 
-    def wrench(self, pts: Matrix, center: Vector, v_o: Vector, w: Vector) -> tuple[Vector, Vector]:
-        """Wrench on the object; the pipe axis is the segment from ``pts[0]`` to ``pts[-1]``."""
+    def wrench(self, rot: Matrix, center: Vector, v_o: Vector, w: Vector
+               ) -> tuple[Vector, Vector]:
+        """Wrench on the object at pose (``rot``, ``center``) moving with (``v_o``, ``w``)."""
         cfg, r = self.cfg, self._r
+        pts = center + self._ends @ rot.T
         c1, c2 = closest_points_segments(pts[0], pts[-1], self._p0, self._p1)
         d_vec = c1 - c2
         dist = float(np.linalg.norm(d_vec))
         pen = r + cfg.radius - dist
         if pen <= 0.0:
-            self.report = ContactReport(self.name)
-            return np.zeros(3), np.zeros(3)
+            return self._no_contact()
         if dist > 1e-9:
             n = d_vec / dist
         else:  # axis through the bar's axis: push horizontally, across the pipe
@@ -185,6 +226,31 @@ class Bar:
         moment = np.cross(arm, f)
         self.report = ContactReport(self.name, f, moment, 1, pen)
         return f, moment
+
+    def near(self, e0: Point, e1: Point) -> bool:
+        """Broad phase, in plain floats: is the pipe axis e0-e1 within reach of the bar?
+
+        Its z range against the bar's, and the horizontal distance of the bar axis from the
+        axis' projection, both grown by the two radii.
+        """
+        cfg, reach = self.cfg, self._r + self.cfg.radius
+        if min(e0[2], e1[2]) > cfg.z_range[1] + reach or max(e0[2], e1[2]) < cfg.z_range[0] - reach:
+            return False
+        bx, by = cfg.position
+        dx, dy = e1[0] - e0[0], e1[1] - e0[1]
+        wx, wy = bx - e0[0], by - e0[1]
+        ll = dx * dx + dy * dy
+        t = 0.0 if ll < 1e-18 else min(max((wx * dx + wy * dy) / ll, 0.0), 1.0)
+        return math.hypot(wx - t * dx, wy - t * dy) <= reach
+
+    def clear(self) -> None:
+        """No contact this substep."""
+        if self.report.points:
+            self.report = ContactReport(self.name)
+
+    def _no_contact(self) -> tuple[Vector, Vector]:
+        self.clear()
+        return np.zeros(3), np.zeros(3)
 
     def advance(self, h: float) -> None:
         """The bar is fixed."""

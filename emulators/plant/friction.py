@@ -29,10 +29,9 @@ def friction_damping(qd: Vector, coulomb: Vector, viscous: Vector, v_s: Vector) 
 
     At q̇ = 0 it is the limit f_C/v_s + f_V. Units: N·m·s/rad (joints) or N·s/m (rail).
     """
-    x = np.abs(qd) / v_s
-    small = x < 1e-6
-    ratio = np.where(small, 1.0 - x * x / 3.0, np.tanh(x) / np.where(small, 1.0, x))
-    out: Vector = coulomb / v_s * ratio + viscous
+    # tanh(x)/x -> 1 as x -> 0; tanh of a subnormal-free tiny x is x itself, so no branch
+    x = np.maximum(np.abs(qd) / v_s, 1e-300)
+    out: Vector = coulomb / v_s * (np.tanh(x) / x) + viscous
     return out
 
 

@@ -31,7 +31,7 @@ from emulators.plant.assembly import CellModel
 from emulators.plant.config import ArmSetup, PlantConfig
 from emulators.plant.contact import Bar, Corner
 from emulators.plant.friction import friction_damping, stop_damping, stop_force
-from emulators.plant.geometry import axis_points, pose_matrix, quat_to_matrix
+from emulators.plant.geometry import AXES, axis_points, pose_matrix, quat_to_matrix
 from emulators.plant.grasp import GraspSet
 from emulators.plant.truth import PlantTruth, internal_wrench
 from wamcell.errors import ConfigError, ControlError
@@ -42,6 +42,22 @@ Matrix = npt.NDArray[np.float64]
 
 def _per_joint(values: tuple[float, ...], dof: int, default: float) -> Vector:
     return np.array(values, dtype=np.float64) if values else np.full(dof, default)
+
+
+def _quat_column(qx: float, qy: float, qz: float, qw: float, k: int) -> tuple[float, float, float]:
+    """Column ``k`` of the rotation matrix of a unit quaternion (x, y, z, w), plain floats."""
+    if k == 0:
+        return (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + qw * qz), 2.0 * (qx * qz - qw * qy))
+    if k == 1:
+        return (2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz + qw * qx))
+    return (2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
+
+
+def _index(ix: npt.NDArray[np.intp]) -> slice | npt.NDArray[np.intp]:
+    """A slice (a view, cheaper every substep) when the indices are contiguous."""
+    if ix.size and np.array_equal(ix, np.arange(ix[0], ix[-1] + 1)):
+        return slice(int(ix[0]), int(ix[-1]) + 1)
+    return ix
 
 
 class Plant:
@@ -72,12 +88,12 @@ class Plant:
         self._q = self._initial_q()
         self._v = np.zeros(nv)
         self._contacts: list[Corner | Bar] = self._setup_contacts()
-        obj = cfg.object
-        self._pipe = axis_points(obj.axis, obj.length, obj.center, obj.samples)
         self._contact_tau = np.zeros(nv)
+        obj = cfg.object
+        self._pipe_span = (obj.center - obj.length / 2, obj.center + obj.length / 2)
         self._push = np.zeros(6)
         self._pushed = False
-        self.grasps = GraspSet(cell, self._model, self._data, cfg.grasp, obj.grasps)
+        self.grasps = GraspSet(cell, self._model, self._data, cfg.grasp, cfg.object.grasps)
         if cfg.grasp.stand:
             self.grasps.hold_on_stand(self._q)
 
@@ -110,9 +126,12 @@ class Plant:
                 fc[i], fv[i], vs[i] = r.coulomb, r.viscous, r.stiction_velocity
                 lo[i], hi[i], k[i], c[i] = r.travel[0], r.travel[1], r.stop_stiffness, r.stop_damping
         self._fc, self._fv, self._vs, self._arm0 = fc, fv, vs, arm0
-        self._fi = np.flatnonzero((fc > 0) | (fv > 0))
-        self._si = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
+        self._fi = _index(np.flatnonzero((fc > 0) | (fv > 0)))
+        self._si = _index(np.flatnonzero(np.isfinite(lo) | np.isfinite(hi)))
         self._lo, self._hi, self._k, self._c = lo[self._si], hi[self._si], k[self._si], c[self._si]
+        fi = self._fi
+        self._fc_f, self._fv_f, self._vs_f = fc[fi], fv[fi], vs[fi]
+        self._has_friction = bool(self._fc_f.size)
         self._model.armature = arm0
 
     def _initial_q(self) -> Vector:
@@ -136,11 +155,13 @@ class Plant:
         return q
 
     def _setup_contacts(self) -> list[Corner | Bar]:
-        cfg, out = self.cfg, []  # type: ignore[var-annotated]
-        contacts: list[Corner | Bar] = out
+        cfg = self.cfg
+        contacts: list[Corner | Bar] = []
         if (cfg.corner or cfg.bar) and self.cell.planar:
             raise ConfigError("contact bodies need the 3-D cell", key="corner",
                               value="planar", expected="no corner/bar in the planar cell")
+        obj = cfg.object
+        pipe = axis_points(obj.axis, obj.length, obj.center, obj.samples)
         if cfg.corner is not None:
             cc = cfg.corner
             draw = self._rng.uniform(-1.0, 1.0, 4)
@@ -148,9 +169,9 @@ class Plant:
                    cc.offset[1] + draw[1] * cc.offset_bound[1],
                    cc.offset[2] + draw[2] * cc.offset_bound[2],
                    cc.yaw_offset + draw[3] * cc.yaw_offset_bound)
-            contacts.append(Corner(cc, off, cfg.object.radius, cfg.gravity))
+            contacts.append(Corner(cc, off, pipe, obj.radius, cfg.gravity))
         if cfg.bar is not None:
-            contacts.append(Bar(cfg.bar, cfg.object.radius))
+            contacts.append(Bar(cfg.bar, pipe, obj.radius))
         return contacts
 
     # --- time ---------------------------------------------------------------------------
@@ -193,12 +214,12 @@ class Plant:
         model, h, q, v = self._model, self._h, self._q, self._v
         damping = np.zeros(model.nv)
         tau = self._tau.copy()
-        fi = self._fi
-        if fi.size:
-            damping[fi] = friction_damping(v[fi], self._fc[fi], self._fv[fi], self._vs[fi])
+        if self._has_friction:
+            fi = self._fi
+            damping[fi] = friction_damping(v[fi], self._fc_f, self._fv_f, self._vs_f)
         si = self._si
         qs = q[si]  # arms and rails come before the object, so their q and v indices agree
-        if np.any(qs < self._lo) or np.any(qs > self._hi):
+        if (qs < self._lo).any() or (qs > self._hi).any():
             tau[si] += stop_force(qs, self._lo, self._hi, self._k)
             damping[si] += stop_damping(qs, self._lo, self._hi, self._c)
         model.armature = self._arm0 + h * damping
@@ -216,18 +237,33 @@ class Plant:
             body.advance(h)
 
     def _contact_forces(self, q: Vector, v: Vector) -> Vector:
-        """Generalised forces of the contact bodies on the object (free-flyer: body frame)."""
+        """Generalised forces of the contact bodies and the external push on the object
+        (free-flyer: force and moment in the body frame)."""
         oq, ov = self.cell.object_q, self.cell.object_v
-        rot = quat_to_matrix(q[oq + 3], q[oq + 4], q[oq + 5], q[oq + 6])
+        x, y, z, qx, qy, qz, qw = q[oq:oq + 7].tolist()
+        k = AXES[self.cfg.object.axis]
+        ax, ay, az = _quat_column(qx, qy, qz, qw, k)
+        a0, a1 = self._pipe_span
+        e0 = (x + a0 * ax, y + a0 * ay, z + a0 * az)
+        e1 = (x + a1 * ax, y + a1 * ay, z + a1 * az)
+        touching = []
+        for body in self._contacts:
+            if body.near(e0, e1):
+                touching.append(body)
+            else:
+                body.clear()
+        out = self._contact_tau
+        if not touching and not self._pushed:
+            out[ov:ov + 6] = 0.0
+            return out
+        rot = quat_to_matrix(qx, qy, qz, qw)
         p = q[oq:oq + 3]
-        pts = p + self._pipe @ rot.T
         v_o, w = rot @ v[ov:ov + 3], rot @ v[ov + 3:ov + 6]
         force, moment = self._push[:3].copy(), self._push[3:].copy()
-        for body in self._contacts:
-            f, m = body.wrench(pts, p, v_o, w)
+        for body in touching:
+            f, m = body.wrench(rot, p, v_o, w)
             force += f
             moment += m
-        out = self._contact_tau
         out[ov:ov + 3], out[ov + 3:ov + 6] = force @ rot, moment @ rot
         return out
 

@@ -14,6 +14,7 @@ Presets: :data:`EXPERIMENT_1_OBJECT` (4.2.1, grasps (4.4)/(4.5)) and
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import numpy.typing as npt
@@ -89,13 +90,15 @@ def cell_model(cfg: PlantConfig) -> CellModel:
     return assemble(specs, cfg.object, cfg.gravity)
 
 
-def _grasp_posture(cell: CellModel, cfg: PlantConfig, arm: int) -> tuple[float, ...]:
-    """Joint angles putting arm ``arm``'s tool at its nominal grasp on the stand-held object."""
+@functools.lru_cache(maxsize=64)
+def grasp_posture(arm: int, stand: Pose, grasp: Pose, rail: float) -> tuple[float, ...]:
+    """Joint angles putting arm ``arm``'s tool at ``grasp`` (pose in {O}) on the object at
+    ``stand`` ({S}), the sled at ``rail`` (m). Pure (kinematics only), so it is memoised."""
+    cell = cell_model(PlantConfig())
     layout = cell.arms[arm]
-    setup = (cfg.left, cfg.right)[arm]
     q = np.array(pin.neutral(cell.model), dtype=np.float64)
-    q[layout.rail_q] = setup.rail.initial_position
-    target = pin.SE3(pose_matrix(cfg.grasp.stand_pose) @ pose_matrix(cfg.object.grasps[arm]))
+    q[layout.rail_q] = rail
+    target = pin.SE3(pose_matrix(stand) @ pose_matrix(grasp))
     qa = reach(cell.model, layout, q, target, IK_SEEDS)
     return tuple(float(x) for x in qa[layout.q_slice])
 
@@ -113,8 +116,9 @@ def wam_cell(cfg: PlantConfig | None = None, *, grasped: bool = False) -> Plant:
     for arm, setup in enumerate((cfg.left, cfg.right)):
         q0 = setup.q0
         if not q0:
-            q0 = (_grasp_posture(cell, cfg, arm) if len(cfg.object.grasps) == 2
-                  else (0.0,) * wam_data.WAM_DOF)
+            q0 = (grasp_posture(arm, cfg.grasp.stand_pose, cfg.object.grasps[arm],
+                                setup.rail.initial_position)
+                  if len(cfg.object.grasps) == 2 else (0.0,) * wam_data.WAM_DOF)
         setups.append(dataclasses.replace(setup, q0=q0))
     plant = Plant(cell, dataclasses.replace(cfg, left=setups[0], right=setups[1]))
     if grasped:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from emulators.plant.config import BarConfig, CornerConfig, GraspConfig, PlantConfig, Pose
@@ -15,16 +16,19 @@ R = 0.0637 / 2
 ZERO = np.zeros(3)
 
 
+EYE = np.eye(3)
+POINT = np.zeros((1, 3))  # a one-point "pipe" at the object origin
+
+
 def _corner(**kw: object) -> Corner:
     cfg = CornerConfig(position=(0.0, 0.0, 0.0), **kw)  # type: ignore[arg-type]
-    return Corner(cfg, (0.0, 0.0, 0.0, 0.0), R, 9.81)
+    return Corner(cfg, (0.0, 0.0, 0.0, 0.0), POINT, R, 9.81)
 
 
 def test_corner_floor_pushes_up_with_its_stiffness() -> None:
     corner = _corner()
     delta = 1e-3
-    pts = np.array([[0.0, -0.1, R - delta]])
-    force, moment = corner.wrench(pts, pts[0], ZERO, ZERO)
+    force, moment = corner.wrench(EYE, np.array([0.0, -0.1, R - delta]), ZERO, ZERO)
     assert force == pytest.approx([0.0, 0.0, corner.cfg.stiffness * delta])
     # the force acts on the pipe surface, r below the axis point: no moment about it
     assert moment == pytest.approx(ZERO, abs=1e-12)
@@ -33,30 +37,29 @@ def test_corner_floor_pushes_up_with_its_stiffness() -> None:
 
 def test_corner_wall_pushes_back_along_minus_y() -> None:
     corner = _corner(stiffness=5e4)
-    pts = np.array([[0.2, -(R - 2e-3), 0.1]])
-    force, _ = corner.wrench(pts, ZERO, ZERO, ZERO)
+    force, _ = corner.wrench(EYE, np.array([0.2, -(R - 2e-3), 0.1]), ZERO, ZERO)
     assert force == pytest.approx([0.0, -5e4 * 2e-3, 0.0])
 
 
 def test_corner_yaw_and_offset_move_its_faces() -> None:
-    corner = Corner(CornerConfig(position=(0.0, 0.0, 0.0)), (0.1, 0.0, 0.0, np.pi / 2), R, 9.81)
+    corner = Corner(CornerConfig(position=(0.0, 0.0, 0.0)), (0.1, 0.0, 0.0, np.pi / 2), POINT,
+                    R, 9.81)
     # yawed 90° and shifted 0.1 m in x: the edge runs along y, the wall (solid at x < 0.1)
     # faces +x
-    pts = np.array([[0.1 + R - 1e-3, 0.0, 0.1]])
-    force, _ = corner.wrench(pts, ZERO, ZERO, ZERO)
+    force, _ = corner.wrench(EYE, np.array([0.1 + R - 1e-3, 0.0, 0.1]), ZERO, ZERO)
     assert force == pytest.approx([corner.cfg.stiffness * 1e-3, 0.0, 0.0], abs=1e-9)
 
 
 def test_no_contact_no_force() -> None:
     corner = _corner()
-    force, moment = corner.wrench(np.array([[0.0, -0.2, 0.2]]), ZERO, ZERO, ZERO)
+    force, moment = corner.wrench(EYE, np.array([0.0, -0.2, 0.2]), ZERO, ZERO)
     assert not force.any() and not moment.any() and corner.report.points == 0
 
 
 def test_contact_friction_opposes_sliding() -> None:
     corner = _corner(friction=0.4, damping=0.0)
-    pts = np.array([[0.0, -0.1, R - 1e-3]])
-    force, _ = corner.wrench(pts, pts[0], np.array([0.5, 0.0, 0.0]), ZERO)
+    force, _ = corner.wrench(EYE, np.array([0.0, -0.1, R - 1e-3]), np.array([0.5, 0.0, 0.0]),
+                             ZERO)
     fn = corner.cfg.stiffness * 1e-3
     assert force[2] == pytest.approx(fn)
     assert force[0] == pytest.approx(-0.4 * fn, rel=1e-3)  # |v_t| = 50 slip velocities
@@ -64,22 +67,25 @@ def test_contact_friction_opposes_sliding() -> None:
 
 def test_contact_damping_adds_to_the_spring_while_pressing() -> None:
     corner = _corner(damping=200.0)
-    pts = np.array([[0.0, -0.1, R - 1e-3]])
-    force, _ = corner.wrench(pts, pts[0], np.array([0.0, 0.0, -0.01]), ZERO)
+    force, _ = corner.wrench(EYE, np.array([0.0, -0.1, R - 1e-3]), np.array([0.0, 0.0, -0.01]),
+                             ZERO)
     assert force[2] == pytest.approx(corner.cfg.stiffness * 1e-3 + 200.0 * 0.01)
 
 
 def test_bar_pushes_back_with_its_stiffness() -> None:
     cfg = BarConfig(position=(0.5, 0.2), radius=0.0125, stiffness=1e5)
-    bar = Bar(cfg, R)
+    pipe = np.array([[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0]])  # 1 m along x of {O}
+    bar = Bar(cfg, pipe, R)
     delta = 5e-4
     y = 0.2 - (R + 0.0125 - delta)
-    pts = np.array([[0.0, y, 0.5], [1.0, y, 0.5]])
-    force, moment = bar.wrench(pts, np.array([0.5, y, 0.5]), ZERO, ZERO)
+    force, moment = bar.wrench(EYE, np.array([0.5, y, 0.5]), ZERO, ZERO)
     assert force == pytest.approx([0.0, -1e5 * delta, 0.0])
     assert moment == pytest.approx(ZERO, abs=1e-9)
-    off_centre = bar.wrench(pts, np.array([0.3, y, 0.5]), ZERO, ZERO)[1]
-    assert off_centre == pytest.approx([0.0, 0.0, -0.2 * 1e5 * delta])  # yaw moment, z of {S}
+    # the object origin 0.2 m to the left of the bar: a yaw moment about z of {S}
+    force, moment = bar.wrench(EYE, np.array([0.3, y, 0.5]), ZERO, ZERO)
+    assert force == pytest.approx([0.0, -1e5 * delta, 0.0])
+    assert moment == pytest.approx([0.0, 0.0, -0.2 * 1e5 * delta])
+    assert bar.wrench(EYE, np.array([0.3, y - 0.01, 0.5]), ZERO, ZERO)[0] == pytest.approx(ZERO)
 
 
 def test_object_rests_on_the_corner_floor_at_mg_over_k(ideal: Callable[..., PlantConfig]) -> None:
@@ -111,3 +117,23 @@ def test_corner_slides_only_when_pushed_too_hard(ideal: Callable[..., PlantConfi
         assert shift[1] > 0.01
     else:
         assert shift == pytest.approx(ZERO, abs=1e-12)
+
+
+def test_broad_phase_never_misses_a_contact() -> None:
+    """Random pipe poses around the corner and the bar: contact implies ``near``."""
+    rng = np.random.default_rng(3)
+    pipe = np.linspace([-0.6, 0.0, 0.0], [0.6, 0.0, 0.0], 7)
+    corner = Corner(CornerConfig(position=(0.0, 0.0, 0.0)), (0.0, 0.0, 0.0, 0.3), pipe, R, 9.81)
+    bar = Bar(BarConfig(position=(0.0, 0.0), z_range=(-0.5, 0.5)), pipe, R)
+    hits = 0
+    for _ in range(3000):
+        rot = pin.exp3(rng.normal(0.0, 1.5, 3))
+        center = rng.uniform(-0.8, 0.8, 3)
+        ends = center + pipe[[0, -1]] @ rot.T
+        e0, e1 = tuple(ends[0].tolist()), tuple(ends[1].tolist())
+        for body in (corner, bar):
+            force, _ = body.wrench(rot, center, ZERO, ZERO)
+            if force.any():
+                hits += 1
+                assert body.near(e0, e1)  # type: ignore[arg-type]
+    assert hits > 300

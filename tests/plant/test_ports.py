@@ -84,7 +84,8 @@ def test_rail_force_gives_the_arm_its_momentum(ideal: Callable[..., PlantConfig]
     pin.centerOfMass(model, data, plant.q, plant.v)
     root = model.getJointId("left_rail")
     # the only external force along x on the left sled + arm is the motor's: p_x = F t
-    assert data.mass[root] * data.vcom[root][0] == pytest.approx(100.0 * 0.1, rel=1e-6)
+    # (to first order in h: p = J_com(q) v is evaluated at the integrated q)
+    assert data.mass[root] * data.vcom[root][0] == pytest.approx(100.0 * 0.1, rel=1e-4)
     assert data.mass[root] == pytest.approx(75.0 + 19.2, abs=1.0)  # sled + WAM with hand
     assert rail.position() > d0 and rail.velocity() > 0
 

@@ -20,9 +20,10 @@ def test_bases_sit_where_3_3_and_3_4_put_them(ideal: Callable[..., PlantConfig])
     assert d == pytest.approx(314500 / 167954)
     model, data = plant.cell.model, plant.cell.model.createData()
     pin.framesForwardKinematics(model, data, plant.q)
-    lb = data.oMi[model.getJointId("left_j1")]
-    rb = data.oMi[model.getJointId("right_j1")]
+    lb = data.oMi[model.getJointId("left_rail")]  # the rail joint frame is the base frame
+    rb = data.oMi[model.getJointId("right_rail")]
     assert lb.translation == pytest.approx([d - 2.3728, 0.0, 0.0])
+    assert lb.rotation == pytest.approx(np.eye(3))
     assert rb.translation == pytest.approx([2.3728 - d, 0.0, 0.0])
     assert rb.rotation == pytest.approx(np.diag([-1.0, -1.0, 1.0]))
     assert left.rotation == pytest.approx(np.eye(3)) and right.translation[0] == 2.3728
