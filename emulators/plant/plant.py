@@ -31,17 +31,14 @@ from emulators.plant.assembly import CellModel
 from emulators.plant.config import ArmSetup, PlantConfig
 from emulators.plant.contact import Bar, Corner
 from emulators.plant.friction import friction_damping, stop_damping, stop_force
-from emulators.plant.geometry import AXES, axis_points, pose_matrix, quat_to_matrix
+from emulators.plant.geometry import AXES, quat_to_matrix
 from emulators.plant.grasp import GraspSet
+from emulators.plant.reality import contact_bodies, dof_tables, initial_q
 from emulators.plant.truth import PlantTruth, internal_wrench
 from wamcell.errors import ConfigError, ControlError
 
 Vector = npt.NDArray[np.float64]
 Matrix = npt.NDArray[np.float64]
-
-
-def _per_joint(values: tuple[float, ...], dof: int, default: float) -> Vector:
-    return np.array(values, dtype=np.float64) if values else np.full(dof, default)
 
 
 def _quat_column(qx: float, qy: float, qz: float, qw: float, k: int) -> tuple[float, float, float]:
@@ -51,13 +48,6 @@ def _quat_column(qx: float, qy: float, qz: float, qw: float, k: int) -> tuple[fl
     if k == 1:
         return (2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz + qw * qx))
     return (2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
-
-
-def _index(ix: npt.NDArray[np.intp]) -> slice | npt.NDArray[np.intp]:
-    """A slice (a view, cheaper every substep) when the indices are contiguous."""
-    if ix.size and np.array_equal(ix, np.arange(ix[0], ix[-1] + 1)):
-        return slice(int(ix[0]), int(ix[-1]) + 1)
-    return ix
 
 
 class Plant:
@@ -84,10 +74,18 @@ class Plant:
         self._now: Callable[[], float] | None = None
         self._t0 = 0.0
         self._prox = pin.ProximalSettings(1e-12, 1e-9, 3)
-        self._setup_joints()
-        self._q = self._initial_q()
+        t = dof_tables(cell, self._setups, self._rng)
+        self._tables = t
+        self._fi, self._fc_f, self._fv_f, self._vs_f = t.friction_ix, t.coulomb, t.viscous, \
+            t.stiction
+        self._has_friction = bool(t.coulomb.size)
+        self._si, self._lo, self._hi, self._k, self._c = t.stop_ix, t.lower, t.upper, \
+            t.stiffness, t.damping
+        self._arm0 = t.rotor
+        self._model.armature = t.rotor
+        self._q = initial_q(cell, self._setups, cfg.grasp.stand_pose)
         self._v = np.zeros(nv)
-        self._contacts: list[Corner | Bar] = self._setup_contacts()
+        self._contacts = contact_bodies(cfg, cell.planar, self._rng)
         self._contact_tau = np.zeros(nv)
         obj = cfg.object
         self._pipe_span = (obj.center - obj.length / 2, obj.center + obj.length / 2)
@@ -96,83 +94,6 @@ class Plant:
         self.grasps = GraspSet(cell, self._model, self._data, cfg.grasp, cfg.object.grasps)
         if cfg.grasp.stand:
             self.grasps.hold_on_stand(self._q)
-
-    # --- construction -------------------------------------------------------------------
-
-    def _setup_joints(self) -> None:
-        """Per-DOF vectors over v: friction, rotor inertia, stops, saturation, offsets."""
-        nv = self._model.nv
-        fc, fv, vs = np.zeros(nv), np.zeros(nv), np.ones(nv)
-        arm0 = np.zeros(nv)
-        lo, hi, k, c = np.full(nv, -np.inf), np.full(nv, np.inf), np.zeros(nv), np.zeros(nv)
-        self._limits: list[Vector] = []
-        self._rail_limit: list[float] = []
-        self._encoder_offset: list[Vector] = []
-        for layout, setup in zip(self.cell.arms, self._setups, strict=True):
-            j, s, n = setup.joints, layout.v_slice, layout.dof
-            j.check_dof(n)
-            fc[s], fv[s] = _per_joint(j.coulomb, n, 0.0), _per_joint(j.viscous, n, 0.0)
-            vs[s] = j.stiction_velocity
-            arm0[s] = _per_joint(j.rotor_inertia, n, 0.0)
-            lo[s], hi[s], k[s], c[s] = layout.lower, layout.upper, j.stop_stiffness, j.stop_damping
-            self._limits.append(_per_joint(j.torque_limit, n, np.inf))
-            offset = (np.array(j.encoder_offset, dtype=np.float64) if j.encoder_offset
-                      else self._rng.normal(0.0, 1.0, n) * j.encoder_offset_std)
-            self._encoder_offset.append(offset)
-            r = setup.rail
-            self._rail_limit.append(r.force_limit if r.force_limit > 0 else np.inf)
-            if layout.has_rail:
-                i = layout.rail_v
-                fc[i], fv[i], vs[i] = r.coulomb, r.viscous, r.stiction_velocity
-                lo[i], hi[i], k[i], c[i] = r.travel[0], r.travel[1], r.stop_stiffness, r.stop_damping
-        self._fc, self._fv, self._vs, self._arm0 = fc, fv, vs, arm0
-        self._fi = _index(np.flatnonzero((fc > 0) | (fv > 0)))
-        self._si = _index(np.flatnonzero(np.isfinite(lo) | np.isfinite(hi)))
-        self._lo, self._hi, self._k, self._c = lo[self._si], hi[self._si], k[self._si], c[self._si]
-        fi = self._fi
-        self._fc_f, self._fv_f, self._vs_f = fc[fi], fv[fi], vs[fi]
-        self._has_friction = bool(self._fc_f.size)
-        self._model.armature = arm0
-
-    def _initial_q(self) -> Vector:
-        q: Vector = np.array(pin.neutral(self._model), dtype=np.float64)
-        for layout, setup in zip(self.cell.arms, self._setups, strict=True):
-            if setup.q0:
-                if len(setup.q0) != layout.dof:
-                    raise ConfigError(f"{layout.name}.q0 has {len(setup.q0)} angles",
-                                      key=f"{layout.name}.q0", value=setup.q0,
-                                      expected=f"{layout.dof} joint angles")
-                q[layout.q_slice] = setup.q0
-            if layout.has_rail:
-                q[layout.rail_q] = setup.rail.initial_position
-        pose = pose_matrix(self.cfg.grasp.stand_pose)
-        oq = self.cell.object_q
-        if self.cell.planar:
-            th = math.atan2(pose[1, 0], pose[0, 0])
-            q[oq:oq + 4] = (pose[0, 3], pose[1, 3], math.cos(th), math.sin(th))
-        else:
-            q[oq:oq + 7] = pin.SE3ToXYZQUAT(pin.SE3(pose))
-        return q
-
-    def _setup_contacts(self) -> list[Corner | Bar]:
-        cfg = self.cfg
-        contacts: list[Corner | Bar] = []
-        if (cfg.corner or cfg.bar) and self.cell.planar:
-            raise ConfigError("contact bodies need the 3-D cell", key="corner",
-                              value="planar", expected="no corner/bar in the planar cell")
-        obj = cfg.object
-        pipe = axis_points(obj.axis, obj.length, obj.center, obj.samples)
-        if cfg.corner is not None:
-            cc = cfg.corner
-            draw = self._rng.uniform(-1.0, 1.0, 4)
-            off = (cc.offset[0] + draw[0] * cc.offset_bound[0],
-                   cc.offset[1] + draw[1] * cc.offset_bound[1],
-                   cc.offset[2] + draw[2] * cc.offset_bound[2],
-                   cc.yaw_offset + draw[3] * cc.yaw_offset_bound)
-            contacts.append(Corner(cc, off, pipe, obj.radius, cfg.gravity))
-        if cfg.bar is not None:
-            contacts.append(Bar(cfg.bar, pipe, obj.radius))
-        return contacts
 
     # --- time ---------------------------------------------------------------------------
 
@@ -279,7 +200,7 @@ class Plant:
         if t.shape != (layout.dof,) or not np.all(np.isfinite(t)):
             raise ControlError(f"{layout.name} torques must be {layout.dof} finite numbers, "
                                f"got {tau!r}")
-        lim = self._limits[arm]
+        lim = self._tables.torque_limits[arm]
         self._tau[layout.v_slice] = np.clip(t, -lim, lim)
 
     def set_rail_force(self, arm: int, force: float) -> None:
@@ -290,7 +211,7 @@ class Plant:
         f = float(force)
         if not math.isfinite(f):
             raise ControlError(f"{layout.name} rail force must be finite, got {force!r}")
-        lim = self._rail_limit[arm]
+        lim = self._tables.rail_limits[arm]
         self._tau[layout.rail_v] = min(max(f, -lim), lim)
 
     def apply_object_wrench(self, force: Sequence[float], moment: Sequence[float]) -> None:
@@ -318,7 +239,7 @@ class Plant:
 
     def joint_positions(self, arm: int) -> Vector:
         """Joint angles as the encoders see them before quantisation (true + offset), rad."""
-        out: Vector = self._q[self.cell.arms[arm].q_slice] + self._encoder_offset[arm]
+        out: Vector = self._q[self.cell.arms[arm].q_slice] + self._tables.encoder_offsets[arm]
         return out
 
     def joint_velocities(self, arm: int) -> Vector:
@@ -355,6 +276,33 @@ class Plant:
     def true_joint_positions(self, arm: int) -> Vector:
         """The true joint angles, rad (no encoder offset)."""
         return self._q[self.cell.arms[arm].q_slice].copy()
+
+    @property
+    def contact_bodies(self) -> tuple[Corner | Bar, ...]:
+        """The environment as it really is (e.g. the corner's drawn pose: ``origin``,
+        ``rotation``), in configuration order: corner, bar."""
+        return tuple(self._contacts)
+
+    def tool_pose(self, arm: int) -> Matrix:
+        """True pose of arm ``arm``'s tool frame in {S}, 4x4."""
+        layout = self.cell.arms[arm]
+        pin.forwardKinematics(self._model, self._data, self._q)
+        out: Matrix = (self._data.oMi[layout.tool_joint] * layout.tool_placement).homogeneous
+        return out
+
+    def tool_wrench(self, arm: int) -> Vector:
+        """Wrench of the object on hand ``arm`` (what a wrist F/T sensor would add to the hand's
+        own load), in the tool frame: force N, moment N·m about the tool origin; zeros while
+        the hand is open. From the last substep's grasp constraint."""
+        frame = self.grasps.hand_frame(arm) if self.grasps.engaged(arm) else None
+        if frame is None:
+            return np.zeros(6)
+        pin.forwardKinematics(self._model, self._data, self._q)
+        local = self.grasps.hand_wrench_local(arm)
+        # the constraint frame on the object and the tool frame coincide up to the drift
+        tool = self._data.oMi[self.cell.arms[arm].tool_joint] * self.cell.arms[arm].tool_placement
+        rel = tool.actInv(frame).rotation
+        return -np.concatenate([rel @ local[:3], rel @ local[3:]])
 
     def energy(self) -> float:
         """Kinetic + potential energy of the cell, J: links, rotors, gravity and the hard-stop

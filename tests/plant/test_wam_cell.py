@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from controller.model import wam7
 from emulators.plant.config import GraspConfig, PlantConfig, Pose
 from emulators.plant.wam_cell import base_placements, gravity_torques, wam_cell
 from wamcell.errors import DeviceError
@@ -146,3 +147,38 @@ def test_hand_wrenches_obey_newton_on_the_object(ideal: Callable[..., PlantConfi
     # to the proximal solver's accuracy (a few µN)
     assert total == pytest.approx(mass * (acc - np.array([0.0, 0.0, -9.81])), abs=1e-5)
     assert np.linalg.norm(total) > 1.0
+
+
+def test_tool_wrench_is_the_object_on_the_hand_in_the_tool_frame(ideal: Callable[..., PlantConfig]
+                                                                   ) -> None:
+    plant = wam_cell(ideal(), grasped=True)
+    plant.step(0.01)
+    truth = plant.truth()
+    for arm in (0, 1):
+        tool = plant.tool_pose(arm)
+        on_hand = plant.tool_wrench(arm)
+        # {S} force of the hand on the object = -R_tool · (tool-frame force of object on hand)
+        assert -tool[:3, :3] @ on_hand[:3] == pytest.approx(truth.grasp_wrenches[arm][:3],
+                                                           abs=1e-6)
+    plant.release(0)
+    assert not plant.tool_wrench(0).any()
+
+
+def test_internal_force_converges_with_the_step(ideal: Callable[..., PlantConfig]) -> None:
+    """Both hands pull the object apart along the pipe with 10 N (over the arms' gravity
+    compensation) for 20 ms: the squeeze force reads the same for every substep, about the
+    pull (the uncompensated object weight makes the chain sag and adds a little)."""
+    wam, pull = wam7(), 10.0
+    readings = []
+    for h in (0.001, 0.0005, 0.00025):
+        plant = wam_cell(ideal(substep=h), grasped=True)
+        for _ in range(10):
+            for arm in (0, 1):
+                q = plant.true_joint_positions(arm)
+                # -x of each base frame points outwards for both arms ((3.3), (3.4))
+                outwards = np.array([-pull, 0.0, 0.0])
+                plant.set_joint_torques(arm, wam.gravity(q) + wam.jacobian(q)[:3].T @ outwards)
+            plant.step(0.002)
+        readings.append(plant.truth().squeeze_force)
+    assert max(readings) - min(readings) < 1e-3
+    assert readings[1] == pytest.approx(-pull, abs=0.5)
