@@ -26,14 +26,18 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from daemons import report
+from daemons.arm.adapters import DriverPucks
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
 from daemons.arm.memring import MemoryRing
+from daemons.arm.ports import Pucks
 from daemons.planar import run_planar
+from daemons.puck.config import DriverConfig
+from daemons.puck.driver import PuckDriver
 from daemons.scenario import Scenario, load_named
 from daemons.summary import check, summarize
 from daemons.telemetry import CELL_TRUTH, TelemetryWriter, read
@@ -76,15 +80,29 @@ class Progress:
         self.stream.flush()
 
 
-async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress) -> tuple[Result, ...]:
+def _pucks(cell: Any, side: str, links: dict[str, Any], clock: SimClock) -> Pucks:
+    """The arm's pucks: the puck driver on the emulated bus, or the plant directly."""
+    if side not in links:
+        return cast(Pucks, cell.pucks[side])
+    i = [s for s, _ in SIDES].index(side)
+    # definePosition at where the arm really is, as the operator believes it: the plant's
+    # encoder reading includes the joint zero error of 3.1.3
+    home = tuple(float(x) for x in cell.plant.joint_positions(i))
+    return DriverPucks(PuckDriver(links[side], clock, DriverConfig(home=home)))
+
+
+async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress, *,
+                    out: Path, devices: str) -> tuple[Result, ...]:
     clock = SimClock()
     cell = importlib.import_module(CELL_MODULE).SimCell(scenario.source, clock)
+    links = cell.attach_buses(out) if devices == "emulated" else {}
     await cell.start()
     ring = MemoryRing(clock)
     tel.channel("/cell/truth", CELL_TRUTH)
-    arms = [ArmDaemon(scenario, side, clock=clock, pucks=cell.pucks[side], rail=cell.rails[side],
-                      ring=ring.node(side, other), law=ImpedanceLaw(scenario, side),
-                      leader=side == "left", estimator=KalmanEstimator(scenario), telemetry=tel,
+    arms = [ArmDaemon(scenario, side, clock=clock, pucks=_pucks(cell, side, links, clock),
+                      rail=cell.rails[side], ring=ring.node(side, other),
+                      law=ImpedanceLaw(scenario, side), leader=side == "left",
+                      estimator=KalmanEstimator(scenario), telemetry=tel,
                       log=logging.getLogger(f"wamcell.arm.{side}"))
             for side, other in SIDES]
 
@@ -110,7 +128,7 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
 
 
 def run_one(scenario: Scenario, out: Path, *, others: dict[str, dict[str, Any]] | None = None,
-            plots: bool = True) -> Outcome:
+            plots: bool = True, devices: str = "emulated") -> Outcome:
     """Run one scenario on simulated time; write telemetry, plots and summary.json to ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     progress = Progress(scenario.name)
@@ -121,7 +139,7 @@ def run_one(scenario: Scenario, out: Path, *, others: dict[str, dict[str, Any]] 
         if scenario.kind == "planar":
             results: tuple[Result, ...] = (run_planar(scenario, tel, progress),)
         else:
-            results = run_sim(_sim_cell(scenario, tel, progress))
+            results = run_sim(_sim_cell(scenario, tel, progress, out=out, devices=devices))
     finally:
         tel.close()
     data = read(out / "telemetry.mcap")
@@ -181,6 +199,9 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     ap.add_argument("--out", type=Path, default=Path("wamcell-out"),
                     help="output folder (default %(default)s)")
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ap.add_argument("--devices", choices=("emulated", "direct"), default="emulated",
+                    help="--sim only: the arms' pucks on emulated CAN buses (default), or the "
+                         "daemons reading the plant directly")
     ap.add_argument("-v", "--verbose", action="store_true", help="log the daemons' transitions")
     return ap.parse_args(list(argv))
 
@@ -199,7 +220,8 @@ def main(argv: list[str] | None = None) -> int:
         outcomes: list[Outcome] = []
         done: dict[str, dict[str, Any]] = {}
         for sc in scenarios:
-            o = run_one(sc, args.out / sc.name, others=done, plots=not args.no_plots)
+            o = run_one(sc, args.out / sc.name, others=done, plots=not args.no_plots,
+                        devices=args.devices)
             done[sc.name] = o.summary
             outcomes.append(o)
     except WamcellError as e:

@@ -53,6 +53,9 @@ from emulators.plant.wam_cell import IK_SEEDS, cell_model
 from wamcell import wam_data
 from wamcell.clock import Clock
 from wamcell.errors import ConfigError, DeviceError
+from wamcell.links.base import CanLink
+from wamcell.links.candump import CandumpWriter
+from wamcell.links.memory import MemoryBus
 from wamcell.scenario_file import read_scenario_tables
 
 Vector = npt.NDArray[np.float64]
@@ -155,20 +158,78 @@ class SimCell:
         self.rails = {s: DirectRail(self, i) for i, s in enumerate(SIDES)}
         self.pucks = {s: DirectPucks(self, i) for i, s in enumerate(SIDES)}
         self._tasks: list[asyncio.Task[None]] = []
+        self._writers: list[CandumpWriter] = []
+        self.buses: dict[str, Any] = {}
         self.grasped_at: dict[str, float] = {}
+
+    def attach_buses(self, log_dir: Path | None = None) -> dict[str, CanLink]:
+        """Put each arm's pucks on an in-memory CAN bus (the WAM puck emulator on the plant);
+        returns the host's attachment per side. With ``log_dir`` every frame of each bus goes
+        to ``can-<side>.log`` in candump format. Call before :meth:`start`."""
+        from emulators.plant.ports import ArmPort
+        from emulators.wam_puck.bus import WamBusEmulator
+        from emulators.wam_puck.config import BusConfig
+
+        hosts: dict[str, CanLink] = {}
+        for i, side in enumerate(SIDES):
+            bus = MemoryBus(side)
+            if log_dir is not None:
+                writer = CandumpWriter(log_dir / f"can-{side}.log", channel=side)
+                self._writers.append(writer)
+                bus.add_tap(writer.tap)
+            cfg = BusConfig(name=side, initial_q=self.config_q0(i), seed=i)
+            self.buses[side] = WamBusEmulator(cfg, bus.attach("pucks"), self.clock,
+                                              plant=ArmPort(self.plant, i), own_plant=False)
+            hosts[side] = bus.attach("host")
+        return hosts
+
+    def config_q0(self, arm: int) -> tuple[float, ...]:
+        """Where arm ``arm``'s joints start (true angles), rad."""
+        return tuple((self.config.left, self.config.right)[arm].q0)
 
     async def start(self) -> None:
         self.plant.attach_clock(self.clock.now)
         self._tasks = [asyncio.ensure_future(self._operator()),
-                       *(asyncio.ensure_future(r.servo()) for r in self.rails.values())]
+                       *(asyncio.ensure_future(r.servo()) for r in self.rails.values()),
+                       *(asyncio.ensure_future(b.run()) for b in self.buses.values())]
+        if self.buses:
+            self._tasks.append(asyncio.ensure_future(self._rest_until_active()))
+
+    async def _rest_until_active(self) -> None:
+        """Until its safety puck goes ACTIVE an arm rests where it was placed (a real WAM sits
+        on its stops at home; here the pre-grasp posture is held), so start-up does not let it
+        fall while the host wakes the pucks."""
+        from wamcell.protocols.puck.states import SafetyMode
+
+        p = self.plant
+        waiting = set(self.buses)
+        t = self.clock.now()
+        while waiting:
+            q, v = p.q, p.v
+            for i, side in enumerate(SIDES):
+                if side in waiting:
+                    if self.buses[side].safety.mode == SafetyMode.ACTIVE:
+                        waiting.discard(side)
+                        continue
+                    layout = p.cell.arms[i]
+                    q[layout.q_slice] = self.config_q0(i)
+                    v[layout.v_slice] = 0.0
+            p.set_state(q, v)
+            t += p.substep
+            await self.clock.sleep_until(t)
+            p.sync()
 
     async def stop(self) -> None:
+        for b in self.buses.values():
+            b.stop()
         for t in self._tasks:
             t.cancel()
         for t in self._tasks:
             with contextlib.suppress(asyncio.CancelledError):
                 await t
         self._tasks = []
+        for w in self._writers:
+            await w.aclose()
 
     async def _operator(self) -> None:
         """Close each hand once its arm has come to rest at its grasp pose."""

@@ -89,7 +89,7 @@ class ArmDaemon:
         self.log = log or logging.getLogger(f"wamcell.arm.{side}")
         self.gains: Gains = scenario.gains
         self.loop = PeriodicLoop(clock, scenario.period_s)
-        self.status = task.start(0.0)
+        self.status = task.TaskStatus(State.STARTUP, 0.0, "start-up")
         self._stop = False
         self._reload: Callable[[], Gains] | None = None
         self._trigger_at: float | None = None
@@ -127,12 +127,15 @@ class ArmDaemon:
     # -- the run
     async def run(self) -> Result:
         try:
-            self.notifier.status("start-up: pucks")
-            self._set_state(State.STARTUP, "start-up")
-            await self.pucks.start()
+            # The rail first (A.3: "the RTU must be homed and moved into its initial position"
+            # before the controller begins): once the pucks are ACTIVE the safety puck wants
+            # position traffic every cycle, which a homing wait would starve.
             self._set_state(State.RAIL_HOMING, "rail homing and move to start")
             self.notifier.status("start-up: rail homing")
             await self.rail.start()
+            self.notifier.status("start-up: pucks")
+            self._set_state(State.STARTUP, "start-up")
+            await self.pucks.start()
         except WamcellError as e:
             return await self._fault(f"start-up failed: {e}")
         self.notifier.ready(f"{self.side}: running")
