@@ -170,12 +170,15 @@ def side_by_side(outcomes: Sequence[Outcome]) -> str:
     for axis in outcomes[0].scenario.axes[:3]:
         rows.append((f"max tracking error {axis} (m)", *(_fmt(o.summary["max_tracking_error"][axis])
                                                          for o in outcomes)))
+    widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
+    table = "\n".join("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()
+                      for r in rows)
+    claims = ["", "thesis claims:"]
     for o in outcomes:
         for c in o.summary["checks"]:
             verdict = "ok" if c["ok"] else "FAILED"
-            rows.append((f"{o.scenario.name}: {c['claim']}", verdict, c["detail"])[:len(rows[0])])
-    widths = [max(len(str(r[i])) for r in rows if i < len(r)) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=False)) for r in rows)
+            claims.append(f"  [{verdict}] {o.scenario.name}: {c['claim']} -- {c['detail']}")
+    return table + "\n" + "\n".join(claims)
 
 
 def _fmt(v: Any) -> str:

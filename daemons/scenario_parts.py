@@ -376,7 +376,8 @@ def read_planar(t: Table) -> Planar:
 class Checks:
     """The thesis's claims this scenario is checked against (see ``daemons.report``)."""
 
-    completes: bool                     #: the task must finish
+    completes: bool                     #: the task must finish ...
+    final_tolerance_m: float            #: ... with the object within this of its goal, m
     stiffness_within_f_max: bool        #: |stiffness force| <= Fmax on every axis (2.27)
     max_tracking_error_m: float | None  #: translational tracking error bound, m (4.1.1: 2 mm)
     harder_than: str | None             #: this run presses the environment harder than that one
@@ -384,10 +385,11 @@ class Checks:
 
 
 def read_checks(t: Table) -> Checks:
-    t.check_keys(("completes", "stiffness_within_f_max", "max_tracking_error_m", "harder_than",
-                  "contact_ratio_min"))
+    t.check_keys(("completes", "final_tolerance_m", "stiffness_within_f_max", "max_tracking_error_m",
+                  "harder_than", "contact_ratio_min"))
     return Checks(
         completes=t.boolean("completes", True),
+        final_tolerance_m=t.number("final_tolerance_m", 0.1, lo=0.0, lo_open=True, unit="m"),
         stiffness_within_f_max=t.boolean("stiffness_within_f_max", False),
         max_tracking_error_m=(t.number("max_tracking_error_m", lo=0.0, lo_open=True, unit="m")
                               if t.has("max_tracking_error_m") else None),

@@ -84,8 +84,14 @@ def check(summary: Mapping[str, Any], scenario: Scenario,
     scenario name (for "presses harder than")."""
     c, out = scenario.checks, []
     if c.completes:
-        out.append(Check("the task completes", bool(summary["completed"]),
-                         summary.get("reason") or "completed"))
+        final = [abs(summary["final_error"][a]) for a in scenario.axes
+                 if a in ("x", "y", "z") and summary["final_error"][a] is not None]
+        miss = max(final) if final else float("inf")
+        ok = bool(summary["completed"]) and miss <= c.final_tolerance_m
+        detail = summary.get("reason") or (
+            f"ran to the end; object {miss * 1e3:.1f} mm from its goal "
+            f"(tolerance {c.final_tolerance_m * 1e3:g} mm)")
+        out.append(Check("the task completes", ok, detail))
     if c.stiffness_within_f_max:
         fmax = scenario.gains.f_max
         assert fmax is not None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from daemons.arm.ports import Vector
@@ -44,7 +46,5 @@ class DriverPucks:
             for frame in make_wam_torques([0.0] * 7):
                 await self.driver.client.send(frame)
         finally:
-            try:
+            with contextlib.suppress(WamcellError):
                 await self.driver.aclose()
-            except WamcellError:
-                pass
