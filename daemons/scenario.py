@@ -29,6 +29,7 @@ from daemons.scenario_parts import (
     Arm,
     Bar,
     Checks,
+    Control,
     Corner,
     Environment,
     Gains,
@@ -43,6 +44,7 @@ from daemons.scenario_parts import (
     Timeline,
     read_arm,
     read_checks,
+    read_control,
     read_environment,
     read_gains,
     read_grasp,
@@ -58,7 +60,7 @@ from wamcell.errors import ConfigError
 from wamcell.scenario_file import read_scenario_tables
 
 __all__ = [
-    "AXES6", "PLANAR_AXES", "Arm", "Bar", "Checks", "Corner", "Environment", "Gains", "Grasp",
+    "AXES6", "PLANAR_AXES", "Arm", "Bar", "Checks", "Control", "Corner", "Environment", "Gains", "Grasp",
     "Nullspace", "ObjectPath", "ObjectSpec", "Planar", "Pose", "Rail", "Scenario", "Segment",
     "Timeline", "default_dir", "load", "load_named", "shipped",
 ]
@@ -70,7 +72,7 @@ MAX_PERIOD_S = 0.01
 _TOP_KEYS = (
     "extends", "name", "title", "thesis", "kind", "period_s", "gravity", "axes", "object",
     "plant_object", "grasp", "path", "gains", "rail", "arm", "environment", "timeline",
-    "nullspace", "planar", "checks", "plant",
+    "nullspace", "planar", "checks", "plant", "control",
 )
 
 
@@ -95,6 +97,7 @@ class Scenario:
     environment: Environment
     timeline: Timeline
     nullspace: Nullspace
+    control: Control
     planar: Planar | None
     checks: Checks
     source: str                 #: file it was loaded from
@@ -150,6 +153,7 @@ def load(path: str | Path) -> Scenario:
         environment=read_environment(top.table("environment", optional=True)),
         timeline=timeline,
         nullspace=read_nullspace(top.table("nullspace", optional=True)),
+        control=read_control(top.table("control", optional=True)),
         planar=read_planar(top.table("planar")) if kind == "planar" else None,
         checks=read_checks(top.table("checks", optional=True)),
         source=str(path),

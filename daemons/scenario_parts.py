@@ -339,6 +339,22 @@ def read_timeline(t: Table) -> Timeline:
 
 
 @dataclass(frozen=True)
+class Control:
+    """Options of the law: ``consensus`` -- act on the weighted mean of both arms' object
+    estimates (weight ``consensus_weight`` on the peer's; the thesis's chapter 5 asks for a
+    consensus, its experiments used each arm's own chain, Figure 4.11)."""
+
+    consensus: bool
+    consensus_weight: float
+
+
+def read_control(t: Table) -> Control:
+    t.check_keys(("consensus", "consensus_weight"))
+    return Control(consensus=t.boolean("consensus", False),
+                   consensus_weight=t.number("consensus_weight", 0.5, lo=0.0, hi=1.0))
+
+
+@dataclass(frozen=True)
 class Nullspace:
     """Redundancy control (2.45)-(2.50): gains for Φ1 (tool-to-rail distance along {S}x, N/m)
     and Φ2 (the fifth WAM joint, N·m/rad); the thesis gives no values, these are chosen."""

@@ -30,7 +30,7 @@ from controller.law import Gains as LawGains
 from controller.manipulability import conditioning
 from controller.nullspace import NullspaceGains
 from controller.object_model import ObjectParams
-from controller.object_pose import ObjectTarget
+from controller.object_pose import ObjectEstimate, ObjectTarget
 from controller.rail import RailLimits, Side
 from controller.stiffness import ConstantStiffness, StiffnessLaw, TimeVaryingStiffness
 from daemons.arm.ports import LawInput, LawOutput, Vector
@@ -102,7 +102,8 @@ class ImpedanceLaw:
             return self._cache[3]
         law = LawGains(stiffness_law(g, scale), np.array(g.kv) * scale, model_object=coop,
                        nullspace=self._nullspace, rail_limits=self._rail_limits,
-                       rail_stiffness=self.scenario.rail.stiffness)
+                       rail_stiffness=self.scenario.rail.stiffness,
+                       consensus_weight=self.scenario.control.consensus_weight)
         self._cache = (g, scale, coop, law)
         return law
 
@@ -110,7 +111,10 @@ class ImpedanceLaw:
         arm = self.coop if inp.cooperative else self.solo
         target = inp.target if inp.cooperative else self._tool_target(inp.target)
         state = self._state(inp.q, inp.qd)
-        cmd = compute(state, target, self._gains(inp.gains, inp.scale, inp.cooperative), arm)
+        peer = None
+        if inp.cooperative and self.scenario.control.consensus and inp.peer is not None:
+            peer = ObjectEstimate(inp.peer[0], inp.peer[1])
+        cmd = compute(state, target, self._gains(inp.gains, inp.scale, inp.cooperative), arm, peer)
         d = cmd.diagnostics
         if inp.cooperative:
             pose = d.used.pose
@@ -125,7 +129,14 @@ class ImpedanceLaw:
             "stiffness": self._tangent(inp.gains, d.error, inp.scale),
             "f_obj": d.object_wrench, "manip": conditioning(j).axis,
         }
-        return LawOutput(cmd.tau, cmd.rail_force, cmd.rail_setpoint, tool, pose, tel)
+        own = d.estimate
+        if not inp.cooperative:  # the solo view estimates the tool: move it to the object
+            own_pose = own.pose @ frames.inverse(self._object_tool)
+            r = own_pose[:3, 3] - own.pose[:3, 3]
+            w = own.twist[3:]
+            own = ObjectEstimate(own_pose, np.concatenate((own.twist[:3] + np.cross(w, r), w)))
+        return LawOutput(cmd.tau, cmd.rail_force, cmd.rail_setpoint, tool, pose, tel,
+                         (own.pose, own.twist))
 
     @staticmethod
     def _tangent(g: Gains, e: Vector, scale: float) -> Vector:

@@ -182,12 +182,13 @@ class ArmDaemon:
             self._on_transition(prev)
             if self.status.state == State.WAIT_TRIGGER:
                 self.law.hold_posture(q)  # the grasp posture is the one to keep (2.45)/(2.46)
-        out = self._control(t, q, qd)
+        out = self._control(t, q, qd, peer)
         await self.pucks.send_torques(out.tau)
         self._rail_target = float(np.clip(out.rail_target, 0.0, self.scenario.rail.track_m))
+        own_pose, own_twist = out.own if out.own is not None else (out.x, np.zeros(6))
         await self.ring.publish(PeerRecord(
-            self.side, k, t, self.status.state, tuple(out.tool.ravel()), tuple(out.x.ravel()),
-            self._trigger_at if self.leader else None))
+            self.side, k, t, self.status.state, tuple(out.tool.ravel()), tuple(own_pose.ravel()),
+            self._trigger_at if self.leader else None, twist=tuple(own_twist)))
         self._record(tick, q, qd, out, rail_m=rail_m, peer_age=peer.age_s if peer else float("inf"))
 
     def _maybe_trigger(self, t: float, peer: PeerView | None) -> None:
@@ -215,7 +216,7 @@ class ArmDaemon:
         self._last_desired = d
         return d
 
-    def _control(self, t: float, q: Vector, qd: Vector) -> LawOutput:
+    def _control(self, t: float, q: Vector, qd: Vector, peer: PeerView | None) -> LawOutput:
         st = self.status
         d = self._desired(t)
         scale = 1.0
@@ -225,7 +226,11 @@ class ArmDaemon:
             scale = 0.0
         coop = st.state in (State.COOPERATIVE, State.HOLD) or (
             st.state in (State.SAFE_HOLD, State.STOPPING) and st.hold_from in (State.COOPERATIVE, State.HOLD))
-        out = self.law.compute(LawInput(t, q, qd, d.target, coop, scale, self.gains))
+        fresh = peer is not None and peer.age_s <= self.scenario.timeline.peer_timeout_s
+        peer_est = None
+        if fresh and peer is not None:
+            peer_est = (np.array(peer.record.object).reshape(4, 4), np.array(peer.record.twist))
+        out = self.law.compute(LawInput(t, q, qd, d.target, coop, scale, self.gains, peer_est))
         if st.state in task.FINAL:
             out = LawOutput(np.zeros(7), 0.0, float(q[0]), out.tool, out.x, out.telemetry)
         if not (np.all(np.isfinite(out.tau)) and np.isfinite(out.rail_force)):

@@ -69,6 +69,7 @@ class PeerRecord:
     trigger_at: float | None   #: the shared trigger (raised by the leader), s
     healthy: bool = True
     reason: str = ""
+    twist: tuple[float, ...] = (0.0,) * 6  #: its own object twist estimate in {S}
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,7 @@ class LawInput:
     cooperative: bool          #: both arms share the object (else this arm alone, A.3)
     scale: float               #: 1 = full impedance; ramps to 0 on a graceful stop
     gains: Gains
+    peer: tuple[Vector, Vector] | None = None  #: the peer's own object pose (4, 4) and twist (6,)
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,8 +108,9 @@ class LawOutput:
     rail_force: float          #: N, along +d
     rail_target: float         #: the rail position command of (3.5), m from home
     tool: Vector               #: this arm's tool pose in {S}, (4, 4)
-    x: Vector                  #: object pose estimate in {S}, (4, 4)
+    x: Vector                  #: object pose estimate in {S}, (4, 4) (what the law acted on)
     telemetry: dict[str, Vector] = field(default_factory=dict)
+    own: tuple[Vector, Vector] | None = None  #: this arm's own-chain object pose and twist
     #: x6, e, ed, stiffness, f_stiff, f_obj, manip: (6,) each (``daemons.telemetry.ARM_CYCLE``)
 
 
