@@ -45,6 +45,8 @@ from wamcell.clock import SimClock, run_sim
 from wamcell.errors import WamcellError
 
 DEFAULT_PAIR = ("insertion", "insertion-constant")
+#: a run is stopped this long after the scenario's planned duration, s of run time
+RUN_MARGIN_S = 30.0
 SIDES = (("left", "right"), ("right", "left"))
 #: module of the emulated cell, named here and imported only when a run starts
 CELL_MODULE = "emulators.cell"
@@ -118,13 +120,34 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
 
     watcher = asyncio.ensure_future(watch())
     try:
-        results = await asyncio.gather(*(a.run() for a in arms))
+        results = await _supervise(arms, clock, deadline=scenario.duration_s + RUN_MARGIN_S)
     finally:
         watcher.cancel()
         await asyncio.gather(watcher, return_exceptions=True)
         await cell.stop()
     progress.show(clock.now(), " ".join(f"{r.side}={r.state.name.lower()}" for r in results), final=True)
     return tuple(results)
+
+
+async def _supervise(arms: Sequence[ArmDaemon], clock: SimClock, *, deadline: float) -> tuple[Result, ...]:
+    """Run both daemons. Once one of them ends (its task done, or a fault), the other is asked
+    for its graceful stop -- alone it would hold forever waiting for its peer, as it should
+    on the real cell, where an operator takes over. Past ``deadline`` (s of run time) both are
+    asked to stop."""
+    tasks = [asyncio.ensure_future(a.run()) for a in arms]
+    def stop_all() -> None:
+        for a in arms:
+            a.request_stop()
+
+    timer = asyncio.get_running_loop().call_at(clock.now() + deadline, stop_all)
+    try:
+        pending: set[asyncio.Future[Result]] = set(tasks)
+        while pending:
+            _, pending = await asyncio.wait(pending, return_when=asyncio.FIRST_COMPLETED)
+            stop_all()
+    finally:
+        timer.cancel()
+    return tuple(t.result() for t in tasks)
 
 
 def run_one(scenario: Scenario, out: Path, *, others: dict[str, dict[str, Any]] | None = None,

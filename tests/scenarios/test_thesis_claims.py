@@ -1,0 +1,72 @@
+"""The thesis's claims, checked on every shipped scenario run in ``--sim`` (slow: ~3 min).
+
+Done-when of the issue: the stiffness force stays within Fmax on every axis with variable
+stiffness; the constant-stiffness runs press the environment markedly harder (measured as the
+thesis's Figure 4.14 does); both tasks complete; the planar tracking error stays under 2.0 mm.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+
+from daemons.run import main
+
+pytestmark = pytest.mark.slow
+
+ORDER = ["insertion", "insertion-constant", "transport", "transport-constant", "planar"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("runs")
+    rc = main([*ORDER, "--sim", "--no-plots", "--out", str(out)])
+    summaries = {n: json.loads((out / n / "summary.json").read_text()) for n in ORDER}
+    summaries["_rc"] = {"rc": rc}
+    for n in ORDER:
+        assert (out / n / "telemetry.mcap").stat().st_size > 0
+    assert (out / "insertion" / "can-left.log").read_text().startswith("(")  # candump log
+    return summaries
+
+
+def _check(s: dict[str, Any], words: str) -> dict[str, Any]:
+    return next(c for c in s["checks"] if words in c["claim"])
+
+
+@pytest.mark.parametrize("name", ["insertion", "transport", "planar"])
+def test_the_tasks_complete(runs: dict[str, dict[str, Any]], name: str) -> None:
+    s = runs[name]
+    assert s["completed"], s["reason"]
+    c = _check(s, "completes")
+    assert c["ok"], c["detail"]
+    assert s["missed_cycles"] == 0  # simulated time: every release point has its cycle
+
+
+@pytest.mark.parametrize("name", ["insertion", "transport"])
+def test_variable_stiffness_force_stays_within_fmax(runs: dict[str, dict[str, Any]], name: str) -> None:
+    c = _check(runs[name], "Fmax")
+    assert c["ok"], c["detail"]
+
+
+@pytest.mark.parametrize("name", ["insertion-constant", "transport-constant"])
+def test_constant_stiffness_presses_markedly_harder(runs: dict[str, dict[str, Any]], name: str) -> None:
+    c = _check(runs[name], "harder")
+    assert c["ok"], c["detail"]
+
+
+def test_planar_tracking_error_under_2_mm(runs: dict[str, dict[str, Any]]) -> None:
+    s = runs["planar"]
+    assert max(s["max_tracking_error"]["x"], s["max_tracking_error"]["y"]) < 0.002
+    assert _check(s, "tracking")["ok"]
+
+
+def test_summary_has_every_required_key(runs: dict[str, dict[str, Any]]) -> None:
+    for name in ORDER:
+        s = runs[name]
+        for key in ("completed", "duration_s", "cycles", "missed_cycles", "peak_contact_force_N",
+                    "max_internal_force_N", "peak_stiffness_force", "max_tracking_error",
+                    "final_error", "min_stiffness"):
+            assert key in s, (name, key)
+        assert set(s["peak_stiffness_force"]) == {"x", "y", "z", "roll", "pitch", "yaw"}
