@@ -98,9 +98,14 @@ class Error:
 
 @dataclass(frozen=True, slots=True)
 class Data:
-    """Accepted with data: the text before the final CR LF (inner CR LFs kept)."""
+    """Accepted with data: the text before the final CR LF (inner CR LFs kept).
+
+    ``newline=False`` is ``MG ... {N}`` (no CR LF before the ``:``); the host framer cannot
+    tell where such text ends, so it reads it as part of the next data reply, as gclib does.
+    """
 
     text: str
+    newline: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,7 +136,7 @@ def encode_reply(reply: Reply) -> bytes:
         return b":"
     if isinstance(reply, Error):
         return b"?"
-    return reply.text.encode("latin-1") + b"\r\n:"
+    return reply.text.encode("latin-1") + (b"\r\n:" if reply.newline else b":")
 
 
 def encode_unsolicited(text: str) -> bytes:

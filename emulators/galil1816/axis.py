@@ -1,0 +1,400 @@
+"""One servo axis of the DMC-1816: encoder, switches, profiler, PID, amplifier, supervision.
+
+:meth:`Axis.sample` is one servo sample (TM): read the encoder and the switches, run the
+motion mode (:mod:`.motions`) to get the reference RP, stop for limits and errors, and close
+the loop with the Galil filter (DMC "theory of operation")::
+
+    e = RP - TP                                      counts
+    u = (KP e + KD (e - e_prev) + KI/8 sum(e)) * 20/65536   V, |I part| <= IL, |u| <= TL
+    F = u * force_per_volt                           N, to the sled (RailAxis.set_force)
+
+Command methods raise :class:`CommandError` with the TC the controller would set. Choices
+where the reference is open (ref §8): BG while moving -> TC 21 (Q3); PA/PR during a PA/PR
+move -> TC 7 (Q4); soft limits stop at SD like the switches and are checked against TP (Q8);
+in PT mode a PA toward an active limit -> TC 22 and with the motor off -> TC 20 (Q14); AB
+also leaves PT mode; an amplifier fault turns the motor off (SC 15) at every sample it lasts.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from emulators.galil1816.geometry import TrackGeometry
+from emulators.galil1816.motions import FindEdge, FindIndex, Home, Jog, Motion, Move, SampleIO, Stop
+from emulators.physics import RailAxis
+from wamcell.protocols.galil import COMMANDS, CommandError, ErrorCode, Kind, StopCode
+
+#: DAC scaling of the filter output, V per count of filter output (16-bit, +-10 V).
+DAC_VOLTS_PER_UNIT = 20.0 / 65536.0
+
+def _factory() -> dict[str, float]:
+    values: dict[str, float] = {}
+    for mnemonic, spec in COMMANDS.items():
+        default = spec.fields[0].default if spec.kind is Kind.AXIS else None
+        if default is not None and mnemonic not in ("PA", "PR", "IP"):
+            values[mnemonic] = default
+    return values
+
+
+#: Power-up values of the axis settings from the command table (factory, ^R^S).
+FACTORY: Mapping[str, float] = _factory()
+
+
+@dataclass(frozen=True, slots=True)
+class ServoParams:
+    """Electronics between the DAC and the sled."""
+
+    force_per_volt: float = 300.0  # amplifier + motor, N/V (3000 N at 10 V)
+
+
+@dataclass
+class AxisFaults:
+    """Injected faults (see :mod:`emulators.galil1816.device` for the control API)."""
+
+    amplifier: bool = False
+    encoder_stuck: bool = False
+    forward_limit: bool = False  # the switch reads active wherever the sled is
+    reverse_limit: bool = False
+
+
+@dataclass
+class Axis:
+    rail: RailAxis
+    geometry: TrackGeometry = field(default_factory=TrackGeometry)
+    servo: ServoParams = field(default_factory=ServoParams)
+    settings: dict[str, float] = field(default_factory=lambda: dict(FACTORY))
+    cn: list[float] = field(default_factory=lambda: [-1.0, -1.0, -1.0, 0.0, 0.0])
+    faults: AxisFaults = field(default_factory=AxisFaults)
+    dt: float = 0.001
+
+    def __post_init__(self) -> None:
+        self._raw = self.geometry.counts(self.rail.position())
+        self.offset = -self._raw  # TP is 0 at power-up
+        self.tp = 0
+        self.rp = 0.0
+        self.rv = 0.0
+        self.aux = 0
+        self.motor_on = True
+        self.motion: Motion | None = None
+        self.armed = "PR"  # what BG starts: PA, PR, JG, HM, FE, FI
+        self.pa_reg = 0.0
+        self.pr_reg = 0.0
+        self.last_stop = 0.0
+        self.last_dir = 0  # sign of the reference speed when it last moved (MC)
+        self.sc = StopCode.AT_TARGET
+        self.volts = 0.0
+        self.error_flag = False
+        self._e_prev = 0.0
+        self._integral = 0.0
+        self._history: deque[int] = deque([0], maxlen=self._history_len())
+
+    def _history_len(self) -> int:
+        return max(2, round(0.25 / self.dt) + 1)
+
+    # ------------------------------------------------------------------ inputs
+    @property
+    def moving(self) -> bool:
+        """``_BG``: the profiler is running (ref §3.1)."""
+        return self.motion is not None
+
+    @property
+    def pt(self) -> bool:
+        return self.settings["PT"] == 1
+
+    def _switch_active(self, pressed: bool) -> bool:
+        # A pressed switch grounds its input; CN n0 -1 = active low (ref §3.5 CN).
+        return pressed if self.cn[0] < 0 else not pressed
+
+    def forward_limit(self) -> bool:
+        x = self.rail.position()
+        return self.faults.forward_limit or self._switch_active(self.geometry.forward_limit_active(x))
+
+    def reverse_limit(self) -> bool:
+        x = self.rail.position()
+        return self.faults.reverse_limit or self._switch_active(self.geometry.reverse_limit_active(x))
+
+    def home_input(self) -> bool:
+        """``_HM``: 1 while the input is pulled up (off the cam) with CN n1 = -1 (ref §4.2)."""
+        on_cam = self.geometry.on_home_cam(self.rail.position())
+        return not on_cam if self.cn[1] < 0 else on_cam
+
+    @property
+    def te(self) -> float:
+        return self.rp - self.tp
+
+    def in_position(self) -> bool:
+        """MC's condition: profile done and the encoder has reached or passed RP (ref §3.3)."""
+        if self.moving:
+            return False
+        if self.last_dir > 0:
+            return self.tp >= self.rp - 0.5
+        return self.tp <= self.rp + 0.5 if self.last_dir < 0 else True
+
+    def tv(self) -> float:
+        """Velocity averaged over ~0.25 s, counts/s (ref §3.1 TV)."""
+        h = self._history
+        return (h[-1] - h[0]) / ((len(h) - 1) * self.dt) if len(h) > 1 else 0.0
+
+    def ts(self) -> int:
+        """The TS status byte (ref §3.6)."""
+        return (
+            (self.moving << 7) | (self.error_flag << 6) | ((not self.motor_on) << 5)
+            | ((not self.forward_limit()) << 3) | ((not self.reverse_limit()) << 2)
+            | (self.home_input() << 1) | 1
+        )
+
+    # ------------------------------------------------------------------ the sample
+    def sample(self) -> None:
+        """One servo sample (TM)."""
+        raw_before = self._raw
+        if not self.faults.encoder_stuck:
+            self._raw = self.geometry.counts(self.rail.position())
+        index_raw = None if self.faults.encoder_stuck else self.geometry.index_crossed(raw_before, self._raw)
+        self.tp = self._raw + self.offset
+        if self.faults.amplifier and self.motor_on:
+            self._motor_off(StopCode.AMPLIFIER_FAULT)
+        self._supervise_limits()
+        if self.motion is not None:
+            io = SampleIO(self.tp, self.home_input(), None if index_raw is None else index_raw + self.offset,
+                          self.settings, self.dt)
+            step = self.motion.step(io, self.rp, self.rv)
+            if step.define_zero_at is not None:
+                self._shift(step.define_zero_at)
+            self.rp, self.rv = step.rp, step.rv
+            if self.rv:
+                self.last_dir = 1 if self.rv > 0 else -1
+            if step.done is not None:
+                self._finish(step.done)
+        self._servo()
+        self._history.append(self.tp)
+
+    def _supervise_limits(self) -> None:
+        if self.motion is None or isinstance(self.motion, Stop) or self.rv == 0.0:
+            return
+        forward = self.rv > 0
+        switch = (self.forward_limit() and not int(self.settings["LD"]) & 1) if forward else (
+            self.reverse_limit() and not int(self.settings["LD"]) & 2)
+        soft = self.tp > self.settings["FL"] if forward else self.tp < self.settings["BL"]
+        if switch or soft:
+            code = StopCode.FORWARD_LIMIT if forward else StopCode.REVERSE_LIMIT
+            self.sc = code
+            if switch and int(self.settings["OE"]) & 2:
+                self._motor_off(code)
+            else:
+                self.motion = Stop(code, "SD")
+
+    def _servo(self) -> None:
+        s = self.settings
+        e = self.rp - self.tp
+        if not self.motor_on:
+            self.volts = 0.0
+        else:
+            il = abs(s["IL"])
+            self._integral += e
+            i_volts = max(-il, min(il, s["KI"] / 8 * self._integral * DAC_VOLTS_PER_UNIT))
+            if s["KI"]:
+                self._integral = i_volts / (s["KI"] / 8 * DAC_VOLTS_PER_UNIT)  # anti-windup
+            u = (s["KP"] * e + s["KD"] * (e - self._e_prev)) * DAC_VOLTS_PER_UNIT + i_volts
+            self.volts = max(-s["TL"], min(s["TL"], u))
+        self._e_prev = e
+        force = 0.0 if self.faults.amplifier else self.volts * self.servo.force_per_volt
+        self.rail.set_force(force if s["MT"] > 0 else -force)
+        er = s["ER"]
+        self.error_flag = er >= 0 and abs(e) > er
+        if self.error_flag and int(s["OE"]) & 1 and self.motor_on:
+            self._motor_off(StopCode.OFF_ON_ERROR)
+
+    # ------------------------------------------------------------------ state changes
+    def _finish(self, code: int) -> None:
+        self.motion = None
+        self.rv = 0.0
+        self.sc = code
+        self.last_stop = self.rp
+
+    def _motor_off(self, code: int | None = None) -> None:
+        if self.motion is not None and code is not None:
+            self._finish(code)
+        elif code is not None:
+            self.sc = code
+        self.motion = None
+        self.rv = 0.0
+        self.motor_on = False
+        self._integral = 0.0
+
+    def _shift(self, zero_at: float) -> None:
+        """Define the position so that TP ``zero_at`` becomes 0 (HM/FI)."""
+        self.offset -= round(zero_at)
+        self.tp -= round(zero_at)
+        self._history = deque((h - round(zero_at) for h in self._history), maxlen=self._history.maxlen)
+        self.pa_reg = self.last_stop = 0.0
+
+    def _refuse_if_moving(self, what: str, code: int = ErrorCode.WHILE_RUNNING) -> None:
+        if self.moving:
+            raise CommandError(code, f"{what} not valid while the axis moves")
+
+    def _check_direction(self, direction: float) -> None:
+        """BG/PT-PA into an active limit or past a soft limit -> TC 22 (ref §3.3, §3.5)."""
+        if direction > 0 and (
+            (self.forward_limit() and not int(self.settings["LD"]) & 1) or self.tp > self.settings["FL"]
+        ):
+            raise CommandError(ErrorCode.BEGIN_LIMIT, "forward limit active")
+        if direction < 0 and (
+            (self.reverse_limit() and not int(self.settings["LD"]) & 2) or self.tp < self.settings["BL"]
+        ):
+            raise CommandError(ErrorCode.BEGIN_LIMIT, "reverse limit active")
+
+    # ------------------------------------------------------------------ commands
+    def begin(self) -> None:
+        """BG."""
+        if not self.motor_on:
+            raise CommandError(ErrorCode.BEGIN_MOTOR_OFF, "motor is off")
+        self._refuse_if_moving("BG", ErrorCode.BEGIN_RUNNING)
+        if self.pt:
+            raise CommandError(ErrorCode.WHILE_RUNNING, "BG is not used in PT mode (PA moves at once)")
+        home = self.home_input()
+        motion: Motion
+        if self.armed == "JG":
+            motion, direction = Jog(), self.settings["JG"]
+        elif self.armed == "HM":
+            motion, direction = Home(home), -1.0 if home else 1.0
+        elif self.armed == "FE":
+            motion, direction = FindEdge(home), -1.0 if home else 1.0
+        elif self.armed == "FI":
+            motion, direction = FindIndex(self.settings["JG"]), self.settings["JG"]
+        else:
+            target = self.pa_reg if self.armed == "PA" else self.rp + self.pr_reg
+            motion, direction = Move(target), target - self.rp
+            self.pa_reg = target
+        self._check_direction(direction)
+        self.motion = motion
+        self.sc = StopCode.RUNNING
+
+    def stop(self) -> None:
+        """ST: decelerate at DC; SC 4; leaves PT mode (ref §3.3)."""
+        self.settings["PT"] = 0
+        if self.motion is not None and not isinstance(self.motion, Stop):
+            self.motion = Stop(StopCode.STOP_COMMAND)
+            self.sc = StopCode.STOP_COMMAND
+
+    def abort(self) -> None:
+        """AB: stop the profile at once; SC 7; motor off with OE 1 (ref §3.3)."""
+        self.settings["PT"] = 0
+        self.motion = None
+        self.rv = 0.0
+        self.sc = StopCode.ABORT_COMMAND
+        self.last_stop = self.rp
+        if int(self.settings["OE"]) & 1:
+            self._motor_off()
+
+    def motor_off(self) -> None:
+        """MO (refused while moving, ref §3.5 [S21][S22])."""
+        self._refuse_if_moving("MO")
+        self._motor_off()
+
+    def servo_here(self) -> None:
+        """SH: RP := TP, loop on, TE cleared."""
+        self._refuse_if_moving("SH")
+        self.rp = float(self.tp)
+        self.rv = 0.0
+        self._e_prev = 0.0
+        self._integral = 0.0
+        self.motor_on = True
+
+    def arm(self, mnemonic: str) -> None:
+        """HM / FE / FI: choose what the next BG runs."""
+        self._refuse_if_moving(mnemonic)
+        self.armed = mnemonic
+
+    def set(self, mnemonic: str, value: float) -> None:
+        """An axis setting or register (value already range-checked and quantised)."""
+        handler = getattr(self, f"_set_{mnemonic}", None)
+        if handler is not None:
+            handler(value)
+        else:
+            self.settings[mnemonic] = value
+
+    def query(self, mnemonic: str) -> float:
+        """The value ``SP ?`` / ``_SPA`` report."""
+        special = {"PA": self.last_stop, "PR": self.pr_reg, "DP": float(self.tp), "DE": float(self.aux),
+                   "JG": abs(self.settings["JG"])}
+        return special.get(mnemonic, self.settings.get(mnemonic, 0.0))
+
+    def _set_PA(self, value: float) -> None:
+        if self.pt:
+            if not self.motor_on:
+                raise CommandError(ErrorCode.BEGIN_MOTOR_OFF, "PA in PT mode with the motor off")
+            if isinstance(self.motion, Move):
+                self.motion.target = value
+            else:
+                self._check_direction(value - self.rp)
+                self._refuse_if_moving("PA during a stop")
+                self.motion = Move(value)
+                self.sc = StopCode.RUNNING
+        else:
+            self._refuse_if_moving("PA")
+            self.armed = "PA"
+        self.pa_reg = value
+        self.pr_reg = value - self.rp
+
+    def _set_PR(self, value: float) -> None:
+        if self.pt:
+            raise CommandError(ErrorCode.WHILE_RUNNING, "only PA moves in PT mode")
+        self._refuse_if_moving("PR")
+        self.pr_reg = value
+        self.armed = "PR"
+
+    def _set_IP(self, value: float) -> None:
+        if isinstance(self.motion, Move):
+            self.motion.target += value
+            self.pa_reg = self.motion.target
+        elif self.motion is None and not self.pt:
+            self.pr_reg = value
+            self.armed = "PR"
+            self.begin()
+        else:
+            raise CommandError(ErrorCode.WHILE_RUNNING, "IP not valid now")
+
+    def _set_JG(self, value: float) -> None:
+        if self.pt:
+            raise CommandError(ErrorCode.WHILE_RUNNING, "only PA moves in PT mode")
+        if self.motion is not None and not isinstance(self.motion, Jog):
+            raise CommandError(ErrorCode.JOG_ONLY, "JG while moving in another mode")
+        self.settings["JG"] = value
+        self.settings["SP"] = abs(value)  # JG also writes |n| into SP (ref §3.3)
+        if self.motion is None:
+            self.armed = "JG"
+
+    def _set_DC(self, value: float) -> None:
+        if isinstance(self.motion, Move) and not self.pt:
+            raise CommandError(ErrorCode.WHILE_RUNNING, "DC cannot change during a PA/PR move")
+        self.settings["DC"] = value
+
+    def _set_PT(self, value: float) -> None:
+        self._refuse_if_moving("PT")
+        self.settings["PT"] = value
+
+    def _set_DP(self, value: float) -> None:
+        self._refuse_if_moving("DP")
+        shift = round(value) - self.tp
+        self.offset += shift
+        self.tp += shift
+        self._history = deque((h + shift for h in self._history), maxlen=self._history.maxlen)
+        self.rp = self.last_stop = float(round(value))
+        self._e_prev = 0.0
+
+    def _set_DE(self, value: float) -> None:
+        self.aux = round(value)
+
+    def _set_MT(self, value: float) -> None:
+        if self.motor_on:
+            raise CommandError(ErrorCode.WHILE_RUNNING, "MT needs the motor off (MO first)")
+        if abs(value) >= 2:
+            raise CommandError(ErrorCode.RANGE, "the rail is a servo; stepper types are not emulated")
+        self.settings["MT"] = value
+
+    def set_sample_time(self, dt: float) -> None:
+        """TM changed: keep the TV window at 0.25 s."""
+        self.dt = dt
+        self._history = deque(self._history, maxlen=self._history_len())

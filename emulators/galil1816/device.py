@@ -1,0 +1,252 @@
+"""The emulated DMC-1816: axis + interpreter + time + faults, and the in-process control API.
+
+Time. The servo runs at the TM sample time on the device's :class:`~wamcell.clock.Clock`.
+With its own sled (the stand-in, ``own_physics``) the device catches up in exact samples
+whenever it is touched -- before each command and every ``background_period_s`` -- stepping
+axis and sled in lockstep, so results do not depend on when the event loop wakes and runs on
+simulated time bit-for-bit. When the plant owns the physics, the plant calls :meth:`sample`
+once per TM instead (and nothing here steps the sled).
+
+Control API (for tests, the REPL, the control port)::
+
+    dev.state()                         -> RailState snapshot (TP, RP, SC, sled x/v/force ...)
+    dev.faults                          -> Faults (mutable): amplifier, encoder_stuck,
+                                           forward_limit, reverse_limit, slow_reply_s, mute,
+                                           refuse_connections
+    dev.set_fault(name, value)          same, by name, with checking (ConfigError on typos)
+    dev.disconnect_all()                drop every client connection (a fault)
+    dev.push(newtons)                   external force on the stand-in sled
+    dev.place(x_m)                      put the stand-in sled somewhere, at rest
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+from emulators.galil1816.axis import FACTORY, Axis, AxisFaults, ServoParams
+from emulators.galil1816.geometry import TrackGeometry
+from emulators.galil1816.interpreter import Globals, Identity, Interpreter, Wait
+from emulators.galil1816.sled import Sled, SledParams
+from emulators.physics import RailAxis
+from wamcell.clock import Clock
+from wamcell.errors import ConfigError
+from wamcell.protocols.galil import OK, ErrorCode, Reply, StopCode
+
+#: The rail's tuning as burned into the controller (the thesis gives no gains; these make the
+#: stand-in sled a well-damped "high stiffness" servo: ~460 kN/m, damping ratio ~0.55; a
+#: little KI pulls the last counts of Coulomb-friction dead band to TE = 0 within ~1 s).
+RAIL_TUNING: Mapping[str, float] = {"KP": 30.0, "KD": 600.0, "KI": 1.0, "IL": 2.0}
+
+
+@dataclass(frozen=True, slots=True)
+class EmulatorConfig:
+    """Everything that shapes one emulated controller and its rail."""
+
+    revision: str = "DMC1816 Rev 1.1a"
+    serial: int = 1816
+    burned: Mapping[str, float] = field(default_factory=lambda: dict(RAIL_TUNING))
+    geometry: TrackGeometry = field(default_factory=TrackGeometry)
+    sled: SledParams = field(default_factory=SledParams)
+    servo: ServoParams = field(default_factory=ServoParams)
+    start_m: float = 1.0  # where the stand-in sled sits at power-up
+    reply_latency_s: float = 0.0  # added before every reply (real hardware: ~ms)
+    background_period_s: float = 0.005
+    max_line: int = 80
+    faults: Faults | None = None  # initial faults
+
+    def __post_init__(self) -> None:
+        unknown = set(self.burned) - set(FACTORY)
+        if unknown:
+            raise ConfigError(f"burned settings {sorted(unknown)} are not axis settings",
+                              key="burned", value=sorted(unknown), expected=f"some of {sorted(FACTORY)}")
+
+
+@dataclass
+class Faults:
+    """Injectable faults; change them at any time (they act from the next sample/reply)."""
+
+    amplifier: bool = False  # amplifier disabled: no force, motor off, SC 15
+    encoder_stuck: bool = False  # TP frozen; the sled still moves
+    forward_limit: bool = False  # forward limit switch reads active
+    reverse_limit: bool = False
+    slow_reply_s: float = 0.0  # extra delay before each reply
+    mute: bool = False  # execute commands but send no reply (the host times out)
+    refuse_connections: bool = False  # close new connections at once
+
+
+@dataclass(frozen=True, slots=True)
+class RailState:
+    """A snapshot for tests, the REPL and the control port (controller units and SI)."""
+
+    time_s: float
+    samples: int
+    tp: int
+    rp: float
+    te: float
+    rv: float
+    sc: int
+    moving: bool
+    motor_on: bool
+    pt: bool
+    motion: str
+    volts: float
+    x_m: float
+    v_mps: float
+    force_n: float
+    faults: Faults
+
+
+class Galil1816:
+    """One controller. ``rail`` defaults to a stand-in :class:`Sled` the device steps itself."""
+
+    def __init__(
+        self, clock: Clock, config: EmulatorConfig | None = None, rail: RailAxis | None = None
+    ) -> None:
+        self.clock = clock
+        self.config = config or EmulatorConfig()
+        self.own_physics = rail is None
+        self.sled: Sled | None = None
+        if rail is None:
+            self.sled = Sled(self.config.sled, self.config.geometry, self.config.start_m)
+            rail = self.sled
+        self.rail: RailAxis = rail
+        self.faults = replace(self.config.faults) if self.config.faults else Faults()
+        self.identity = Identity(self.config.revision, self.config.serial)
+        self._burned: dict[str, float] = {**FACTORY, **self.config.burned}
+        self._burned_globals = Globals()
+        self.samples = 0
+        self._next_t = clock.now()
+        self._disconnect_hooks: list[Callable[[], None]] = []
+        self._power_up()
+
+    # ------------------------------------------------------------------ power, reset, burn
+    def _power_up(self, factory: bool = False) -> None:
+        if factory:
+            self._burned = dict(FACTORY)
+            self._burned_globals = Globals()
+        g = replace(self._burned_globals, variables={}, tc=0, cw=list(self._burned_globals.cw))
+        self.axis = Axis(self.rail, self.config.geometry, self.config.servo, dict(self._burned),
+                         faults=self._axis_faults(), dt=g.tm / 1e6)
+        self.interpreter = Interpreter(self.axis, g, self.identity, samples=lambda: self.samples,
+                                       reset=self._power_up, burn=self._burn)
+
+    def _burn(self) -> None:
+        self._burned = dict(self.axis.settings)
+        self._burned["PT"] = 0.0
+        g = self.interpreter.g
+        self._burned_globals = replace(g, variables={}, tc=0, cw=list(g.cw))
+
+    def _axis_faults(self) -> AxisFaults:
+        f = self.faults
+        return AxisFaults(f.amplifier, f.encoder_stuck, f.forward_limit, f.reverse_limit)
+
+    # ------------------------------------------------------------------ time
+    def sample(self) -> None:
+        """One servo sample (the plant calls this when it owns the physics)."""
+        self.axis.faults = self._axis_faults()
+        self.axis.sample()
+        if self.sled is not None:
+            self.sled.step(self.axis.dt)
+        self.samples += 1
+
+    def advance(self) -> None:
+        """Catch up with the clock (own physics only)."""
+        if not self.own_physics:
+            return
+        now = self.clock.now()
+        while self._next_t <= now:
+            self.sample()
+            self._next_t += self.axis.dt
+
+    async def run(self) -> None:
+        """Keep the servo running between commands (own physics only); cancel to stop."""
+        while self.own_physics:
+            self.advance()
+            await asyncio.sleep(self.config.background_period_s)
+
+    # ------------------------------------------------------------------ commands
+    async def execute(self, text: str) -> Reply | None:
+        """Run one command's text; returns its reply (None when muted)."""
+        self.advance()
+        result = self.interpreter.run_text(text)
+        reply = await self._wait(result) if isinstance(result, Wait) else result
+        delay = self.config.reply_latency_s + self.faults.slow_reply_s
+        if delay > 0:
+            await asyncio.sleep(delay)
+        return None if self.faults.mute else reply
+
+    def refuse(self, tc: int = ErrorCode.BUFFER_FULL) -> Reply | None:
+        reply = self.interpreter.refuse(tc)
+        return None if self.faults.mute else reply
+
+    async def _wait(self, wait: Wait) -> Reply:
+        start = self.clock.now()
+        if wait.kind == "ms":
+            await self.clock.sleep_until(start + wait.ms / 1000)
+            self.advance()
+            return OK
+        poll = max(self.axis.dt, 0.001)
+        done = self.axis.in_position if wait.kind == "in_position" else (lambda: not self.axis.moving)
+        while True:
+            self.advance()
+            if done():
+                return OK
+            if wait.kind == "in_position" and wait.ms >= 0 and self.clock.now() - start >= wait.ms / 1000:
+                self.axis.sc = StopCode.MC_TIMEOUT  # TW expired (ref §3.3 MC)
+                return OK
+            await asyncio.sleep(poll)
+
+    # ------------------------------------------------------------------ control API
+    def state(self) -> RailState:
+        self.advance()
+        ax = self.axis
+        force = ax.volts * self.config.servo.force_per_volt if self.sled is None else self.sled.motor_force
+        return RailState(
+            time_s=self.clock.now(), samples=self.samples, tp=ax.tp, rp=ax.rp, te=ax.te, rv=ax.rv,
+            sc=ax.sc, moving=ax.moving, motor_on=ax.motor_on, pt=ax.pt,
+            motion=ax.motion.kind if ax.motion is not None else "idle", volts=ax.volts,
+            x_m=self.rail.position(), v_mps=self.rail.velocity(),
+            force_n=force,
+            faults=replace(self.faults),
+        )
+
+    def set_fault(self, name: str, value: Any = True) -> None:
+        names = {f.name: f.type for f in fields(Faults)}
+        if name not in names:
+            raise ConfigError(f"unknown fault {name!r}", key=name, value=value, expected=", ".join(names))
+        self.advance()
+        if name == "slow_reply_s":
+            try:
+                seconds = float(value)
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"slow_reply_s = {value!r}", key=name, value=value,
+                                  expected="seconds >= 0") from exc
+            if not seconds >= 0:
+                raise ConfigError(f"slow_reply_s = {value!r}", key=name, value=value, expected="seconds >= 0")
+            self.faults.slow_reply_s = seconds
+        else:
+            setattr(self.faults, name, bool(value))
+
+    def on_disconnect(self, hook: Callable[[], None]) -> Callable[[], None]:
+        """Register a transport's "close all" hook; returns a function that unregisters it."""
+        self._disconnect_hooks.append(hook)
+        return lambda: self._disconnect_hooks.remove(hook) if hook in self._disconnect_hooks else None
+
+    def disconnect_all(self) -> None:
+        for hook in list(self._disconnect_hooks):
+            hook()
+
+    def push(self, newtons: float) -> None:
+        self._stand_in().external_force = float(newtons)
+
+    def place(self, x_m: float) -> None:
+        self.advance()
+        self._stand_in().place(x_m)
+
+    def _stand_in(self) -> Sled:
+        if self.sled is None:
+            raise ConfigError("the plant owns the sled; push it there", key="rail", expected="own physics")
+        return self.sled
