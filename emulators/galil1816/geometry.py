@@ -11,7 +11,7 @@ Layout chosen here (the thesis gives only the usable length and the home-to-{S} 
 
     hard stop  rev limit  home switch active  edge  index 0            fwd limit  hard stop
        |----------|======================|--------|-- ... 4.3276 m usable ... --|---------|
-     -0.090     -0.060                 -0.010     0                          4.2676    4.2976
+     -0.230     -0.200                 -0.010     0                          4.1276    4.1576
 
 * The home switch is a cam covering the track from the reverse end up to ``home_edge_m``
   (1 cm before index 0): its input is grounded (active) while ``x < home_edge_m``. With the
@@ -20,7 +20,8 @@ Layout chosen here (the thesis gives only the usable length and the home-to-{S} 
 * Index pulses repeat every ``index_pitch`` counts (one motor revolution), so the first index
   forward of the edge is the one at x = 0, from whichever side the sled started.
 * The limit switches bound the 4.3276 m of usable track; 3 cm of over-travel lie beyond each
-  before the hard stops.
+  before the hard stops. The cam is 19 cm long, so HM's first stage can brake on it from
+  SP 100000 at DC 256000 (11.6 cm) without reaching the reverse limit.
 
 Thesis check: with the sled at home the base frame is 2.3728 m from {S} (3.3: base at
 d - 2.3728), and ``PA 314500`` (A.3) is 314500 / 167954 = 1.8725 m, which leaves the base
@@ -47,8 +48,8 @@ class TrackGeometry:
     """Positions along the track, m (frame: see module docstring)."""
 
     counts_per_m: float = COUNTS_PER_M
-    reverse_limit_m: float = -0.060
-    forward_limit_m: float = -0.060 + USABLE_TRACK_M
+    reverse_limit_m: float = -0.200
+    forward_limit_m: float = -0.200 + USABLE_TRACK_M
     overtravel_m: float = 0.030
     home_edge_m: float = -0.010
     index_pitch: int = 8000  # counts per motor revolution (one index pulse each)

@@ -48,7 +48,8 @@ def approach(
     v_new = ramp(v, v_des, acc, dec, dt)
     step = v_new * dt
     if v_new * d > 0 and abs(step) >= abs(d) - _EPS and abs(v_new) <= dec * dt + _EPS:
-        return target, 0.0, True
+        # the last step lands on the target; the speed drops to 0 at the next sample
+        return target, v_new, False
     return p + step, v_new, False
 
 

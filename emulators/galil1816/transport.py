@@ -113,10 +113,12 @@ class TcpServer:
             self._unhook()
         if self._server is not None:
             self._server.close()
-            self.drop_clients()
-            for task in list(self._tasks):
-                task.cancel()
-            await asyncio.gather(*self._tasks, return_exceptions=True)
+            self.drop_clients()  # each handler then sees EOF and ends by itself
+            if self._tasks:
+                _, pending = await asyncio.wait(list(self._tasks), timeout=1.0)
+                for task in pending:  # stuck in a long WT/AM: cancel
+                    task.cancel()
+                await asyncio.gather(*pending, return_exceptions=True)
             await self._server.wait_closed()
             self._server = None
 
