@@ -194,7 +194,7 @@ def format_literal(value: float) -> str:
     return f"{value:.6f}".rstrip("0").rstrip(".")
 
 
-_NUMBER: Final = re.compile(r"\d+\.?\d*|\.\d+")
+_NUMBER: Final = re.compile(r"[0-9]+\.?[0-9]*|\.[0-9]+")
 _HEX: Final = re.compile(r"\$([0-9A-Fa-f]{1,8})(?:\.([0-9A-Fa-f]{1,4}))?")
 _NAME: Final = re.compile(r"[A-Za-z][A-Za-z0-9]*")
 _OPERAND: Final = re.compile(r"_([A-Z]{2})([A-Z0-9]?)(?![A-Za-z0-9])")
@@ -252,7 +252,7 @@ class _Parser:
             return self.operand()
         if ch == "$":
             return self.hex_number()
-        if ch.isdigit() or ch == ".":
+        if "0" <= ch <= "9" or ch == ".":
             return self.number()
         if ch.isascii() and ch.isalpha():
             return self.name()

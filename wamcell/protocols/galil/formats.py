@@ -53,7 +53,9 @@ def format_numbers(values: list[float], fmt: NumberFormat, *, leading_zeros: boo
     return ",".join(format_number(v, fmt, leading_zeros=leading_zeros) for v in values)
 
 
-_NUMBER = re.compile(r"\s*([-+]?)\s*(?:(\d+\.?\d*|\.\d+)|\$([0-9A-Fa-f]+)(?:\.([0-9A-Fa-f]*))?)\s*\Z")
+_NUMBER = re.compile(
+    r"\s*([-+]?)\s*(?:([0-9]+\.?[0-9]*|\.[0-9]+)|\$([0-9A-Fa-f]+)(?:\.([0-9A-Fa-f]*))?)\s*\Z"
+)
 
 
 def parse_number(text: str) -> float:
@@ -82,5 +84,5 @@ def parse_numbers(text: str) -> tuple[float, ...]:
     stripped = text.strip()
     if not stripped:
         raise ProtocolError("empty reply where numbers were expected")
-    parts = stripped.split(",") if "," in stripped else re.split(r"\s+(?=[-+$\d.])", stripped)
+    parts = stripped.split(",") if "," in stripped else re.split(r"\s+(?=[-+$0-9.])", stripped)
     return tuple(parse_number(p) for p in parts)

@@ -209,7 +209,9 @@ def _split_top(text: str, sep: str = ",") -> list[str]:
 
 _ASSIGN: Final = re.compile(r"([A-Za-z][A-Za-z0-9]*)\s*=(.*)\Z", re.S)
 _EXPLICIT: Final = re.compile(r"([A-HXYZW])\s*=(.*)\Z", re.S)
-_FORMAT: Final = re.compile(r"\{([FZ$])(\d{1,2})\.(\d)\}|\{S(\d)\}|\{\^(\d{1,3})\}|\{N\}|\{[PE][^}]*\}")
+_FORMAT: Final = re.compile(
+    r"\{([FZ$])([0-9]{1,2})\.([0-9])\}|\{S([0-9])\}|\{\^([0-9]{1,3})\}|\{N\}|\{[PE][^}]*\}"
+)
 
 
 def parse_command(text: str) -> Command:

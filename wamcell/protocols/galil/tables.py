@@ -130,7 +130,7 @@ def parse_tc1(text: str) -> tuple[int, str]:
     if "\t" in head:
         head, _, rest = head.partition("\t")
         tail = f"{rest} {tail}".strip()
-    if not head.isdigit():
+    if not head.isascii() or not head.isdigit():
         raise ProtocolError(f"TC1 reply {text!r} does not start with an error code")
     return int(head), tail.strip() or tc_text(int(head))
 
