@@ -54,7 +54,8 @@ def format_numbers(values: list[float], fmt: NumberFormat, *, leading_zeros: boo
 
 
 _NUMBER = re.compile(
-    r"\s*([-+]?)\s*(?:([0-9]+\.?[0-9]*|\.[0-9]+)|\$([0-9A-Fa-f]+)(?:\.([0-9A-Fa-f]*))?)\s*\Z"
+    r"\s*([-+]?)\s*(?:(\d+\.?\d*|\.\d+)|\$([0-9A-Fa-f]+)(?:\.([0-9A-Fa-f]*))?)\s*\Z",
+    re.ASCII,
 )
 
 
@@ -84,5 +85,5 @@ def parse_numbers(text: str) -> tuple[float, ...]:
     stripped = text.strip()
     if not stripped:
         raise ProtocolError("empty reply where numbers were expected")
-    parts = stripped.split(",") if "," in stripped else re.split(r"\s+(?=[-+$0-9.])", stripped)
+    parts = stripped.split(",") if "," in stripped else re.split(r"\s+(?=[-+$\d.])", stripped, flags=re.ASCII)
     return tuple(parse_number(p) for p in parts)
