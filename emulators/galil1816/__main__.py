@@ -36,7 +36,8 @@ class Options:
 def _tcp(url: str, flag: str) -> tuple[str, int]:
     parts = urlsplit(url)
     if parts.scheme != "tcp" or not parts.hostname or parts.port is None:
-        raise ConfigError(f"{flag} {url!r}", key=flag, value=url, expected="tcp://HOST:PORT")
+        raise ConfigError(f"{flag} {url!r} (expected tcp://HOST:PORT)", key=flag, value=url,
+                          expected="tcp://HOST:PORT")
     return parts.hostname, parts.port
 
 

@@ -33,6 +33,11 @@ _EMULATOR_KEYS = ("revision", "serial", "start_m", "reply_latency_s", "backgroun
 _TYPES: dict[str, type] = {"float": float, "int": int, "bool": bool, "str": str}
 
 
+def _error(source: str, key: str, value: Any, expected: str, what: str = "") -> ConfigError:
+    text = f"{source}: {key} = {value!r}{' ' + what if what else ''} (expected {expected})"
+    return ConfigError(text, source=source, key=key, value=value, expected=expected)
+
+
 def _coerce(source: str, key: str, value: Any, kind: str) -> Any:
     want = _TYPES.get(kind.split("|", maxsplit=1)[0].strip(), float)
     if want is float and isinstance(value, int | float) and not isinstance(value, bool):
@@ -47,8 +52,7 @@ def _build(cls: type[Any], table: Mapping[str, Any], source: str, section: str) 
     names = {f.name: str(f.type) for f in dataclasses.fields(cls)}
     for key in table:
         if key not in names:
-            raise ConfigError(f"{source}: unknown key {section}.{key}", source=source, key=f"{section}.{key}",
-                              value=table[key], expected=", ".join(names))
+            raise _error(source, f"{section}.{key}", table[key], "one of " + ", ".join(names), "is unknown")
     kwargs = {k: _coerce(source, f"{section}.{k}", v, names[k]) for k, v in table.items()}
     return cls(**kwargs)
 
@@ -58,20 +62,20 @@ def config_from_tables(tables: Mapping[str, Any], source: str = "<config>") -> E
     known = {"emulator", "burned", *_SECTIONS}
     for section in tables:
         if section not in known:
-            raise ConfigError(f"{source}: unknown section [{section}]", source=source, key=section,
-                              expected=", ".join(sorted(known)))
+            raise ConfigError(f"{source}: unknown section [{section}] (expected {', '.join(sorted(known))})",
+                              source=source, key=section, expected=", ".join(sorted(known)))
     emulator = dict(tables.get("emulator", {}))
     kinds = {f.name: str(f.type) for f in dataclasses.fields(EmulatorConfig)}
     kwargs: dict[str, Any] = {}
     for key, value in emulator.items():
         if key not in _EMULATOR_KEYS:
-            raise ConfigError(f"{source}: unknown key emulator.{key}", source=source, key=f"emulator.{key}",
-                              value=value, expected=", ".join(_EMULATOR_KEYS))
+            expected = "one of " + ", ".join(_EMULATOR_KEYS)
+            raise _error(source, f"emulator.{key}", value, expected, "is unknown")
         kwargs[key] = _coerce(source, f"emulator.{key}", value, kinds[key])
     burned = dict(RAIL_TUNING)
     for key, value in tables.get("burned", {}).items():
         if key not in FACTORY:
-            raise ConfigError(f"{source}: burned.{key} is not an axis setting", source=source,
+            raise ConfigError(f"{source}: burned.{key} = {value!r} is not an axis setting", source=source,
                               key=f"burned.{key}", value=value, expected=", ".join(sorted(FACTORY)))
         burned[key] = _coerce(source, f"burned.{key}", value, "float")
     built = {name: _build(cls, tables.get(name, {}), source, name) for name, cls in _SECTIONS.items()}
@@ -84,7 +88,7 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     lhs, sep, rhs = text.partition("=")
     section, dot, key = lhs.strip().partition(".")
     if not sep or not dot or not key:
-        raise ConfigError(f"--set {text!r}", key=text, expected="section.key=value")
+        raise _error("--set", text, text, "section.key=value")
     try:
         value = tomllib.loads(f"v = {rhs.strip()}")["v"]
     except tomllib.TOMLDecodeError:

@@ -216,16 +216,18 @@ class Galil1816:
     def set_fault(self, name: str, value: Any = True) -> None:
         names = {f.name: f.type for f in fields(Faults)}
         if name not in names:
-            raise ConfigError(f"unknown fault {name!r}", key=name, value=value, expected=", ".join(names))
+            raise ConfigError(f"unknown fault {name!r} (expected one of {', '.join(names)})", key=name,
+                              value=value, expected=", ".join(names))
         self.advance()
         if name == "slow_reply_s":
             try:
                 seconds = float(value)
             except (TypeError, ValueError) as exc:
-                raise ConfigError(f"slow_reply_s = {value!r}", key=name, value=value,
+                raise ConfigError(f"slow_reply_s = {value!r} (expected seconds >= 0)", key=name, value=value,
                                   expected="seconds >= 0") from exc
             if not seconds >= 0:
-                raise ConfigError(f"slow_reply_s = {value!r}", key=name, value=value, expected="seconds >= 0")
+                raise ConfigError(f"slow_reply_s = {value!r} (expected seconds >= 0)", key=name, value=value,
+                                  expected="seconds >= 0")
             self.faults.slow_reply_s = seconds
         else:
             setattr(self.faults, name, bool(value))

@@ -1,50 +1,46 @@
-"""Where hosts reach the emulated controller: TCP handles and a pty "serial port".
+"""Where hosts reach the emulated controller: any ByteStream, TCP handles, a pty port.
 
+* :func:`serve` -- answer one host over any :class:`~wamcell.links.base.ByteStream` (TCP,
+  pty, or ``wamcell.links.memory_stream_pair`` for one-process tests on simulated time):
+  framing with the shared codec, one reply per command, in order.
 * :class:`TcpServer` -- any number of clients on 127.0.0.1 (like the Ethernet handles of a
   DMC-41x3; a DMC-1816 sits on PCI, so TCP is how its language is emulated, ref §2.1). No
   echo on TCP (ref §2.2).
-* :class:`PtyPort` -- a pseudo-terminal in raw mode whose slave path (and an optional symlink,
-  e.g. ``/tmp/galilpci0``) looks like a serial port or ``/dev/galilpci0``. It is one handle
-  for the device's lifetime; with EO 1 (the default) every received byte is echoed at once,
-  CR and LF included, before the reply (ref §2.3; §8 Q10 chosen so).
-
-Both feed a :class:`Session`: framing with the shared codec, one reply per command, in order.
+* :class:`PtyPort` -- a raw pty whose slave path (and an optional symlink, e.g.
+  ``/tmp/galilpci0``) looks like a serial port or ``/dev/galilpci0``. It is one handle for
+  the device's lifetime; with EO 1 (the default) every received byte is echoed at once, CR and
+  LF included, before the reply (ref §2.3; §8 Q10 chosen so).
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import os
-import tty
-from collections.abc import Awaitable, Callable
-from pathlib import Path
 
 from emulators.galil1816.device import Galil1816
+from wamcell.errors import LinkClosed
+from wamcell.links.base import ByteStream
+from wamcell.links.stream import AsyncioStream, PtyStream, StreamServer, open_pty
 from wamcell.protocols.galil import CommandFramer, LineOverflow, encode_reply
 
-Writer = Callable[[bytes], Awaitable[None]]
 
+async def serve(device: Galil1816, stream: ByteStream, *, serial: bool = False) -> None:
+    """Answer the host on ``stream`` until it closes (returns then; never raises LinkClosed).
 
-class Session:
-    """One host connection: bytes in, replies out (echo only if ``serial`` and EO 1)."""
-
-    def __init__(self, device: Galil1816, write: Writer, *, serial: bool) -> None:
-        self.device = device
-        self.write = write
-        self.serial = serial
-        self.framer = CommandFramer(max_line=device.config.max_line)
-
-    async def feed(self, data: bytes) -> None:
-        if self.serial and self.device.interpreter.g.eo == 1:
-            await self.write(data)
-        for item in self.framer.feed(data):
-            if isinstance(item, LineOverflow):
-                reply = self.device.refuse()
-            else:
-                reply = await self.device.execute(item.text)
-            if reply is not None:
-                await self.write(encode_reply(reply))
+    ``serial`` enables the EO echo. A closed stream mid-reply simply ends the session.
+    """
+    framer = CommandFramer(max_line=device.config.max_line)
+    try:
+        while True:
+            data = await stream.read(4096)
+            if serial and device.interpreter.g.eo == 1:
+                await stream.write(data)
+            for item in framer.feed(data):
+                reply = device.refuse() if isinstance(item, LineOverflow) else await device.execute(item.text)
+                if reply is not None:
+                    await stream.write(encode_reply(reply))
+    except LinkClosed:
+        return
 
 
 class TcpServer:
@@ -52,75 +48,46 @@ class TcpServer:
 
     def __init__(self, device: Galil1816, host: str = "127.0.0.1", port: int = 0) -> None:
         self.device = device
-        self.host = host
-        self.requested_port = port
-        self._server: asyncio.Server | None = None
-        self._clients: set[asyncio.StreamWriter] = set()
-        self._tasks: set[asyncio.Task[None]] = set()
-        self._unhook: Callable[[], None] | None = None
+        self._server = StreamServer(self._handle, host, port)
+        self._streams: set[AsyncioStream] = set()
+        self._unhook = device.on_disconnect(self.drop_clients)
+
+    @property
+    def host(self) -> str:
+        return self._server.host
 
     @property
     def port(self) -> int:
-        assert self._server is not None, "start() first"
-        port: int = self._server.sockets[0].getsockname()[1]
-        return port
+        return self._server.port
 
     @property
     def url(self) -> str:
-        return f"tcp://{self.host}:{self.port}"
+        return self._server.url
 
     @property
     def clients(self) -> int:
-        return len(self._clients)
+        return len(self._streams)
 
     async def start(self) -> None:
-        self._server = await asyncio.start_server(self._serve, self.host, self.requested_port)
-        self._unhook = self.device.on_disconnect(self.drop_clients)
+        await self._server.start()
 
     def drop_clients(self) -> None:
-        for writer in list(self._clients):
-            writer.close()
+        """Close every connection now (the "disconnect" fault)."""
+        for stream in list(self._streams):
+            stream.writer.close()
 
-    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        task = asyncio.current_task()
-        assert task is not None
-        self._tasks.add(task)
+    async def _handle(self, stream: AsyncioStream) -> None:
         if self.device.faults.refuse_connections:
-            writer.close()
-            self._tasks.discard(task)
-            return
-        self._clients.add(writer)
-
-        async def write(data: bytes) -> None:
-            writer.write(data)
-            await writer.drain()
-
-        session = Session(self.device, write, serial=False)
+            return  # StreamServer closes it
+        self._streams.add(stream)
         try:
-            while data := await reader.read(4096):
-                await session.feed(data)
-        except (ConnectionError, OSError):
-            pass  # the client went away mid-reply
+            await serve(self.device, stream)
         finally:
-            self._clients.discard(writer)
-            writer.close()
-            with contextlib.suppress(ConnectionError, OSError):
-                await writer.wait_closed()
-            self._tasks.discard(task)
+            self._streams.discard(stream)
 
     async def aclose(self) -> None:
-        if self._unhook is not None:
-            self._unhook()
-        if self._server is not None:
-            self._server.close()
-            self.drop_clients()  # each handler then sees EOF and ends by itself
-            if self._tasks:
-                _, pending = await asyncio.wait(list(self._tasks), timeout=1.0)
-                for task in pending:  # stuck in a long WT/AM: cancel
-                    task.cancel()
-                await asyncio.gather(*pending, return_exceptions=True)
-            await self._server.wait_closed()
-            self._server = None
+        self._unhook()
+        await self._server.aclose()
 
 
 class PtyPort:
@@ -128,60 +95,21 @@ class PtyPort:
 
     def __init__(self, device: Galil1816, link: str | None = None) -> None:
         self.device = device
-        self.link = Path(link) if link else None
-        self._master = -1
-        self._slave = -1
-        self._queue: asyncio.Queue[bytes] = asyncio.Queue()
-        self._task: asyncio.Task[None] | None = None
+        self.link = link
         self.path = ""
+        self._stream: PtyStream | None = None
+        self._task: asyncio.Task[None] | None = None
 
     async def start(self) -> None:
-        self._master, self._slave = os.openpty()
-        tty.setraw(self._slave)  # no kernel echo, no CR/LF translation: a plain byte pipe
-        os.set_blocking(self._master, False)
-        self.path = os.ttyname(self._slave)
-        if self.link is not None:
-            with contextlib.suppress(FileNotFoundError):
-                self.link.unlink()
-            self.link.symlink_to(self.path)
-        loop = asyncio.get_running_loop()
-        loop.add_reader(self._master, self._readable)
-        session = Session(self.device, self._write, serial=True)
-        self._task = asyncio.create_task(self._pump(session))
-
-    def _readable(self) -> None:
-        try:
-            data = os.read(self._master, 4096)
-        except BlockingIOError:
-            return
-        except OSError:
-            return  # EIO while no client holds the slave open
-        if data:
-            self._queue.put_nowait(data)
-
-    async def _pump(self, session: Session) -> None:
-        while True:
-            await session.feed(await self._queue.get())
-
-    async def _write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            try:
-                n = os.write(self._master, view)
-            except BlockingIOError:
-                await asyncio.sleep(0.001)  # the client is not reading; wait for room
-                continue
-            view = view[n:]
+        self._stream, self.path = open_pty(self.link)
+        self._task = asyncio.create_task(serve(self.device, self._stream, serial=True))
 
     async def aclose(self) -> None:
         if self._task is not None:
             self._task.cancel()
-            await asyncio.gather(self._task, return_exceptions=True)
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
             self._task = None
-        if self._master >= 0:
-            asyncio.get_running_loop().remove_reader(self._master)
-            os.close(self._master)
-            os.close(self._slave)
-            self._master = self._slave = -1
-        if self.link is not None and self.link.is_symlink():
-            self.link.unlink()
+        if self._stream is not None:
+            await self._stream.aclose()
+            self._stream = None
