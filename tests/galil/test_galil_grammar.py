@@ -108,7 +108,9 @@ def test_values_refuse_impossible_construction() -> None:
 
 def test_the_thesis_lines_build_as_values() -> None:
     cycle = [MaskCommand("TP", "A"), FieldCommand("PA", (Num(314500),))]
-    assert encode_line(cycle) == b"TPA;PA 314500\r"  # A.1.2 (TPX == TPA)
+    assert encode_line(cycle) == b"TPA;PA 314500\r"
+    assert encode_line(cycle, xyzw=True) == b"TPX;PA 314500\r"  # A.1.2 as the thesis writes it
+    assert encode_line([FieldCommand("SP", (None, Num(5)), explicit=True)], xyzw=True) == b"SPY=5\r"
     init = [FieldCommand("SP", (Num(100000),)), FieldCommand("PT", (Num(1),)),
             FieldCommand("PA", (Num(314500),))]
     assert encode_line(init) == b"SP 100000;PT 1;PA 314500\r"  # A.3

@@ -363,8 +363,22 @@ def _format_field(field: Field) -> str:
     return format_expr(field)
 
 
-def format_command(cmd: Command) -> str:
-    """Canonical text of ``cmd`` (no terminator)."""
+#: Axis letters as the DMC-1700/1800-era manuals (and the thesis, ``TPX``) write them.
+XYZW: Final = str.maketrans("ABCD", "XYZW")
+
+
+def format_command(cmd: Command, *, xyzw: bool = False) -> str:
+    """Canonical text of ``cmd`` (no terminator); ``xyzw`` writes axes A-D as X, Y, Z, W
+    (``TPX``), which the controller takes as the same axes (ref §1.1)."""
+    text = _format_command(cmd)
+    if xyzw and isinstance(cmd, MaskCommand):
+        return cmd.mnemonic + cmd.axes.translate(XYZW)
+    if xyzw and isinstance(cmd, FieldCommand) and cmd.explicit:
+        return text[:2] + text[2].translate(XYZW) + text[3:]
+    return text
+
+
+def _format_command(cmd: Command) -> str:
     if isinstance(cmd, Empty):
         return ""
     if isinstance(cmd, Comment):
@@ -402,7 +416,7 @@ def _format_item(item: MgItem) -> str:
     return format_expr(item.expr) + (str(item.fmt) if item.fmt else "")
 
 
-def encode_line(commands: list[Command] | tuple[Command, ...]) -> bytes:
+def encode_line(commands: list[Command] | tuple[Command, ...], *, xyzw: bool = False) -> bytes:
     """One command line as sent by the host: texts joined by ``;``, ended by CR (ref §1.1)."""
-    text = ";".join(format_command(c) for c in commands)
+    text = ";".join(format_command(c, xyzw=xyzw) for c in commands)
     return text.encode("latin-1") + b"\r"
