@@ -4,8 +4,9 @@ Time. The servo runs at the TM sample time on the device's :class:`~wamcell.cloc
 With its own sled (the stand-in, ``own_physics``) the device catches up in exact samples
 whenever it is touched -- before each command and every ``background_period_s`` -- stepping
 axis and sled in lockstep, so results do not depend on when the event loop wakes and runs on
-simulated time bit-for-bit. When the plant owns the physics, the plant calls :meth:`sample`
-once per TM instead (and nothing here steps the sled).
+simulated time bit-for-bit. When the plant owns the physics (``rail=`` a plant's RailAxis),
+:meth:`run` samples once per TM at the sample's own time on the clock and nothing here steps
+the sled (the plant does); commands then see the state of the last sample.
 
 Control API (for tests, the REPL, the control port)::
 
@@ -39,6 +40,10 @@ from wamcell.protocols.galil import OK, ErrorCode, Reply, StopCode
 #: stand-in sled a well-damped "high stiffness" servo: ~460 kN/m, damping ratio ~0.55; a
 #: little KI pulls the last counts of Coulomb-friction dead band to TE = 0 within ~1 s).
 RAIL_TUNING: Mapping[str, float] = {"KP": 30.0, "KD": 600.0, "KI": 1.0, "IL": 2.0}
+
+
+#: With external physics, how many samples late the servo loop may run before skipping ahead.
+MAX_BEHIND = 10
 
 
 @dataclass(frozen=True, slots=True)
@@ -118,6 +123,7 @@ class Galil1816:
         self._burned: dict[str, float] = {**FACTORY, **self.config.burned}
         self._burned_globals = Globals()
         self.samples = 0
+        self.skipped_samples = 0
         self._next_t = clock.now()
         self._disconnect_hooks: list[Callable[[], None]] = []
         self._power_up()
@@ -162,10 +168,27 @@ class Galil1816:
             self._next_t += self.axis.dt
 
     async def run(self) -> None:
-        """Keep the servo running between commands (own physics only); cancel to stop."""
-        while self.own_physics:
-            self.advance()
-            await asyncio.sleep(self.config.background_period_s)
+        """Run the servo until cancelled.
+
+        Own physics: catch up every ``background_period_s`` (and before each command).
+        External physics (the plant): one sample per TM at its time on the clock, because the
+        plant answers every reading at "now" -- so samples must happen at their own times. A
+        loop that falls more than ``MAX_BEHIND`` samples behind (real time under load) skips
+        ahead and counts the samples it lost in :attr:`skipped_samples`.
+        """
+        if self.own_physics:
+            while True:
+                self.advance()
+                await asyncio.sleep(self.config.background_period_s)
+        self._next_t = self.clock.now()
+        while True:
+            await self.clock.sleep_until(self._next_t)
+            self.sample()
+            self._next_t += self.axis.dt
+            behind = (self.clock.now() - self._next_t) / self.axis.dt
+            if behind > MAX_BEHIND:
+                self.skipped_samples += int(behind)
+                self._next_t = self.clock.now() + self.axis.dt
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:

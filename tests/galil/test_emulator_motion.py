@@ -311,3 +311,56 @@ def test_the_same_script_gives_the_same_trace() -> None:
         return trace
 
     assert simulate(body) == simulate(body)
+
+
+def test_with_an_external_plant_the_servo_samples_at_its_own_times() -> None:
+    """The plant owns the sled and steps it on its own task; the device samples every TM."""
+    import asyncio
+
+    from emulators.galil1816.device import Galil1816
+    from emulators.galil1816.sled import Sled
+    from wamcell.clock import SimClock, run_sim
+
+    async def main() -> tuple[bytes, int, int, float]:
+        clock = SimClock()
+        sled = Sled(x0=0.05)
+
+        async def plant() -> None:
+            t = clock.now()
+            while True:
+                t += 0.0005  # the plant's own step
+                await clock.sleep_until(t)
+                sled.step(0.0005)
+
+        device = Galil1816(clock, EmulatorConfig(burned=cfg(HV=3000)), rail=sled)
+        tasks = [asyncio.create_task(plant()), asyncio.create_task(device.run())]
+        sim = Sim(device)
+        await sim.exs("SP 50000", "HM", "BG")
+        await sim.idle(timeout=60)
+        sc = await sim.ex("SC")
+        await sim.settle(1.5)
+        n0 = device.samples
+        await sim.settle(1.0)
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        return sc, device.state().tp, device.samples - n0, sled.position()
+
+    sc, tp, samples_per_s, x = run_sim(main())
+    assert sc == b" 10\r\n:" and tp == 0 and abs(x) < 2 / COUNTS_PER_M
+    assert samples_per_s == pytest.approx(1000, abs=1)
+
+
+def test_tm_sets_the_sample_time_and_speeds_quantise() -> None:
+    async def body(sim: Sim) -> tuple[int, list[bytes]]:
+        await sim.ex("TM 500")
+        n0 = sim.device.samples
+        await sim.settle(1.0)
+        replies = await sim.exs("SP 25001", "SP ?", "HV 257", "HV ?", "JG -1001", "MG _JGA",
+                                "DC 1500", "DC ?")
+        return sim.device.samples - n0, replies
+
+    n, replies = simulate(body)
+    assert n == pytest.approx(2000, abs=1)
+    assert replies == [b":", b" 25000\r\n:", b":", b" 256\r\n:", b":", b" 1000.0000\r\n:",
+                       b":", b" 1024\r\n:"]
