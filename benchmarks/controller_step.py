@@ -8,12 +8,14 @@ rail force -> position). The arm moves along a slow joint-space sine so every st
 
 Prints the figures of each part, then ``median_us=…`` and, last, ``p99_us=…`` of the full step.
 
-    PYTHONPATH=. python benchmarks/controller_step.py [--steps 20000] [--no-gc]
+    PYTHONPATH=. python benchmarks/controller_step.py [--steps 20000] [--no-gc] [--solo]
+        [--hessian] [--manip]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import time
 
@@ -24,6 +26,7 @@ from controller.grasp import Grasp
 from controller.kalman import KalmanParams, initial_state, kalman_step, quantise
 from controller.law import ArmState, CellArm, Gains, compute, estimate_object
 from controller.model import wam7
+from controller.nullspace import NullspaceGains
 from controller.object_model import ObjectParams
 from controller.rail import Side, station_base
 from controller.trajectory import CartesianTrajectory, PiecewiseQuintic, Waypoint
@@ -59,12 +62,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--no-gc", action="store_true", help="disable the garbage collector")
+    parser.add_argument("--hessian", action="store_true", help="time with the B.4 q̈ option")
+    parser.add_argument("--manip", action="store_true", help="time with the manipulability objective")
+    parser.add_argument("--solo", action="store_true", help="own chain only (no consensus)")
     args = parser.parse_args(argv)
     if args.steps < 10000:
         parser.error("--steps must be >= 10000")
     left, right, gains, traj, kalman = build()
+    if args.hessian:
+        gains = dataclasses.replace(gains, hessian_qdd=True)
+    if args.manip:
+        gains = dataclasses.replace(gains, nullspace=NullspaceGains(k_manip=1.0))
     state = initial_state(kalman, np.r_[D0, Q0])
-    peer = estimate_object(ArmState(Q0, np.zeros(7), D0), right)
+    peer = None if args.solo else estimate_object(ArmState(Q0, np.zeros(7), D0), right)
     warmup = 1000
     n = args.steps + warmup
     t_s = np.arange(n) * DT

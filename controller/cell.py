@@ -71,12 +71,16 @@ class CellArm:
     object_id: int = field(init=False, repr=False)
     q8: Vector = field(init=False, repr=False)
     qd8: Vector = field(init=False, repr=False)
+    _x_sign: float = field(init=False, repr=False)
+    _home_x: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "w_block", self.grasp.arm_block(self.index))
         home = station_base_home(self.side, self.home_offset)
         object.__setattr__(self, "station_home", home)
         object.__setattr__(self, "r_sb", np.array(home.rotation))
+        object.__setattr__(self, "_x_sign", float(home.rotation[0, 0]))
+        object.__setattr__(self, "_home_x", float(home.translation[0]))
         tool_object = pin.SE3(self.grasp.tool_object[self.index])
         object.__setattr__(self, "tool_object", tool_object)
         model = station_model(self.wam, self.side, tool_object, self.home_offset)
@@ -90,7 +94,7 @@ class CellArm:
     @property
     def x_sign(self) -> float:
         """+1 if the base x axis is the station's (left), -1 if opposite (right)."""
-        return float(self.r_sb[0, 0])
+        return self._x_sign
 
     def station_base(self, d: float) -> pin.SE3:
         """^S_B T for a sled at d (3.3)/(3.4)."""
@@ -100,7 +104,7 @@ class CellArm:
 
     def tool_x_in_base(self, p_station_tool: Vector, d: float) -> float:
         """The tool's x in this arm's base frame from its station position (Φ1 of (2.45)), m."""
-        return self.x_sign * (float(p_station_tool[0]) - float(self.station_home.translation[0])) - d
+        return self._x_sign * (float(p_station_tool[0]) - self._home_x) - d
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,13 +21,13 @@ Vector = npt.NDArray[np.float64]
 Matrix = npt.NDArray[np.float64]
 
 
-def _pick_solver() -> Callable[[Matrix, Vector], Vector]:
+def _pick_solver(name: str, b: npt.NDArray[np.float64]) -> Callable[[Matrix, Vector], Vector]:
     try:
         from numpy.linalg import _umath_linalg  # the gufuncs behind numpy.linalg
 
-        fast: Callable[[Matrix, Vector], Vector] = _umath_linalg.solve1
+        fast: Callable[[Matrix, Vector], Vector] = getattr(_umath_linalg, name)
         a = np.array([[4.0, 1.0], [1.0, 3.0]])
-        if np.allclose(fast(a, np.array([1.0, 2.0])), np.linalg.solve(a, np.array([1.0, 2.0]))):
+        if np.allclose(fast(a, b), np.linalg.solve(a, b)):
             return fast
     except (ImportError, AttributeError, TypeError, ValueError):  # pragma: no cover - other numpy
         pass
@@ -38,15 +38,17 @@ def _public_solve(a: Matrix, b: Vector) -> Vector:  # pragma: no cover - other n
     try:
         return np.asarray(np.linalg.solve(a, b))
     except np.linalg.LinAlgError:
-        return np.full(b.shape, np.nan)
+        return np.full(np.shape(b), np.nan)
 
 
-_SOLVE = _pick_solver()
+_SOLVE_VECTOR = _pick_solver("solve1", np.array([1.0, 2.0]))
+_SOLVE_MATRIX = _pick_solver("solve", np.array([[1.0, 0.0], [2.0, 1.0]]))
 
 
 def solve(a: Matrix, b: Vector) -> Vector:
-    """x with a x = b for a square float64 matrix a and vector b; ControlError if singular."""
-    x = _SOLVE(a, b)
+    """x with a x = b for a square float64 matrix a and a vector or matrix b; ControlError if
+    a is singular."""
+    x = _SOLVE_VECTOR(a, b) if b.ndim == 1 else _SOLVE_MATRIX(a, b)
     if not math.isfinite(float(x.sum())):
         raise ControlError("singular linear system in the control law")
     return x

@@ -19,9 +19,12 @@ the ẍ = 0 case with the sign lost.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import numpy.typing as npt
 
+from controller import fastmath
 from wamcell.errors import ControlError
 
 Vector = npt.NDArray[np.float64]
@@ -29,6 +32,8 @@ Matrix = npt.NDArray[np.float64]
 
 _I1 = np.array([1, 2, 0])
 _I2 = np.array([2, 0, 1])
+# flat positions of the skew matrix entries: [a]x = [[0, -a2, a1], [a2, 0, -a0], [-a1, a0, 0]]
+_SKEW_POS = np.array([7, 2, 3, 5, 6, 1])  # +a0 at 7, +a1 at 2, +a2 at 3; -a0 at 5, -a1 at 6, -a2 at 1
 
 
 def _cross_rows(a: Matrix, b: Matrix) -> Matrix:
@@ -36,16 +41,33 @@ def _cross_rows(a: Matrix, b: Matrix) -> Matrix:
     return np.asarray(a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1])
 
 
+def _skews(axes: Matrix) -> Matrix:
+    """[a_i]x for every row a_i of an (n, 3) array, (n, 3, 3)."""
+    n = axes.shape[0]
+    s = np.zeros((n, 9))
+    s[:, _SKEW_POS] = np.concatenate((axes, -axes), axis=1)
+    return s.reshape(n, 3, 3)
+
+
 def kinematic_hessian(j: Matrix) -> Matrix:
     """H[i, :, k] = ∂J[:, k]/∂q_i for an all-revolute geometric Jacobian (6, n): (n, 6, n)."""
-    n = j.shape[1]
-    jv, ax = j[:3].T, j[3:].T
-    c_lin = _cross_rows(ax[:, None, :], jv[None, :, :])  # [i, k] = a_i × J_v,k
-    c_ang = _cross_rows(ax[:, None, :], ax[None, :, :])  # [i, k] = a_i × a_k
-    upper = np.triu(np.ones((n, n), dtype=bool))  # i <= k
-    lin = np.where(upper[:, :, None], c_lin, c_lin.transpose(1, 0, 2))
-    ang = np.where(np.triu(upper, 1)[:, :, None], c_ang, 0.0)
-    return np.concatenate([lin, ang], axis=2).transpose(0, 2, 1)
+    upper, strict = _masks(j.shape[1])
+    skews = _skews(j[3:].T)
+    c_lin = skews @ j[:3]  # [i, :, k] = a_i × J_v,k
+    c_ang = skews @ j[3:]  # [i, :, k] = a_i × a_k
+    lin = np.where(upper, c_lin, c_lin.transpose(2, 1, 0))  # i > k: a_k × J_v,i
+    ang = np.where(strict, c_ang, 0.0)
+    return np.concatenate((lin, ang), axis=1)
+
+
+@functools.lru_cache(maxsize=4)
+def _masks(n: int) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """Constant masks [i, :, k] for i <= k and i < k (np.triu costs ~9 µs per call)."""
+    upper = np.triu(np.ones((n, n), dtype=bool))[:, None, :]
+    strict = np.triu(np.ones((n, n), dtype=bool), 1)[:, None, :]
+    upper.flags.writeable = False
+    strict.flags.writeable = False
+    return upper, strict
 
 
 def jacobian_derivative(j: Matrix, qd: Vector) -> Matrix:
@@ -64,9 +86,7 @@ def jacobian_derivative(j: Matrix, qd: Vector) -> Matrix:
 
 def joint_accelerations(j: Matrix, j_dot: Matrix, qd: Vector, xdd: Vector) -> Vector:
     """q̈ = J⁺ (ẍ - J̇ q̇): minimum-norm joint accelerations for a task acceleration ẍ (6,)."""
-    jjt = j @ j.T
-    rhs = xdd - j_dot @ qd
     try:
-        return np.asarray(j.T @ np.linalg.solve(jjt, rhs))
-    except np.linalg.LinAlgError as exc:
+        return np.asarray(j.T @ fastmath.solve(j @ j.T, xdd - j_dot @ qd))
+    except ControlError as exc:
         raise ControlError("Jacobian is singular: cannot map task acceleration to joints") from exc

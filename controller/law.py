@@ -34,7 +34,7 @@ import pinocchio as pin
 from controller import fastmath, frames
 from controller.cell import CellArm, Kinematics, kinematics
 from controller.friction import FrictionModel
-from controller.hessian import jacobian_derivative, joint_accelerations
+from controller.hessian import joint_accelerations
 from controller.nullspace import JointLimitSprings, NullspaceGains, redundancy_torque
 from controller.object_model import ObjectParams
 from controller.object_pose import ObjectEstimate, ObjectTarget
@@ -219,16 +219,23 @@ def _object_wrench(target: ObjectTarget, used: ObjectEstimate, gains: Gains, obj
     return np.concatenate((rows[0], rot))
 
 
-def _joint_accelerations(target: ObjectTarget, used: ObjectEstimate, gains: Gains,
-                         kin: Kinematics, qd: Vector) -> Vector:
-    """q̈ = [0, q̈_arm] fed to RNE: zero, or the B.4 (corrected) option for the arm."""
+def _joint_accelerations(target: ObjectTarget, used: ObjectEstimate, gains: Gains, arm: CellArm,
+                         kin: Kinematics) -> Vector:
+    """q̈ = [0, q̈_arm] fed to RNE: zero, or the B.4 (corrected) option for the arm.
+
+    J̇ is pinocchio's (the same quantity as the Hessian contraction q̇ᵀ H of B.24, which
+    ``controller.hessian`` computes and the tests hold equal); the rail's motion changes none
+    of the arm's columns.
+    """
     qdd = np.zeros(8)
     if gains.hessian_qdd:
         r = kin.p_st - used.pose[:3, 3]
         w, alpha = used.twist[3:], target.accel[3:]
         a = target.accel[:3] + frames.cross(alpha, r) + frames.cross(w, frames.cross(w, r))
-        j = kin.j[:, 1:]
-        qdd[1:] = joint_accelerations(j, jacobian_derivative(j, qd), qd, np.concatenate((a, alpha)))
+        pin.computeJointJacobiansTimeVariation(arm.pin_model, arm.pin_data, arm.q8, arm.qd8)
+        j_dot = pin.getFrameJacobianTimeVariation(arm.pin_model, arm.pin_data, arm.tool_id,
+                                                  pin.LOCAL_WORLD_ALIGNED)[:, 1:]
+        qdd[1:] = joint_accelerations(kin.j[:, 1:], j_dot, arm.qd8[1:], np.concatenate((a, alpha)))
     return qdd
 
 
@@ -237,7 +244,7 @@ def _redundancy(state: ArmState, gains: Gains, arm: CellArm, kin: Kinematics
     """(tau_null, tau_limits), both (8,) [rail, q1..q7]: (2.45)-(2.50) and C.2."""
     j8 = kin.j
     x_b = arm.tool_x_in_base(kin.p_st, state.rail)
-    tau_phi = redundancy_torque(j8[:, 1:], arm.x_sign * j8[0, 1:], x_b, state.q, gains.nullspace)
+    tau_phi = redundancy_torque(j8[:, 1:], j8[0, 1:] * arm.x_sign, x_b, state.q, gains.nullspace)
     limits = np.empty(8)
     limits[1:] = gains.joint_limits.torque(state.q)
     if gains.rail_active:
@@ -271,7 +278,7 @@ def compute(state: ArmState, target: ObjectTarget, gains: Gains, arm: CellArm,
         tau_task[0] = 0.0
     tau_null, tau_limits = _redundancy(state, gains, arm, kin)
     total = tau_task + tau_null + tau_limits
-    qdd = _joint_accelerations(target, used, gains, kin, state.qd)
+    qdd = _joint_accelerations(target, used, gains, arm, kin)
     tau = pin.rnea(arm.pin_model, arm.pin_data, arm.q8, arm.qd8, qdd)[1:] + total[1:]
     if gains.friction is not None:
         tau += gains.friction.torque(state.qd)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from controller import fastmath
 from controller.hessian import kinematic_hessian
 
 Vector = npt.NDArray[np.float64]
@@ -50,5 +51,6 @@ def manipulability_gradient(j: Matrix) -> Vector:
     """∂w/∂q for an all-revolute Jacobian (6, n): ``w tr(J⁺ ∂J/∂q_k)`` per joint, (n,)."""
     jjt = j @ j.T
     w = float(np.sqrt(max(np.linalg.det(jjt), 0.0)))
-    j_pinv = j.T @ np.linalg.inv(jjt)
-    return np.asarray(w * np.einsum("ba,kab->k", j_pinv, kinematic_hessian(j)))
+    b = fastmath.solve(jjt, j)  # (J Jᵀ)⁻¹ J = (J⁺)ᵀ
+    n = j.shape[1]
+    return np.asarray(w * (kinematic_hessian(j).reshape(n, 6 * n) @ b.reshape(6 * n)))

@@ -18,7 +18,7 @@ produce no tool wrench (``(Jᵀ)⁺ P τ = 0``, B.16).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -101,6 +101,17 @@ class JointLimitSprings:
     upper: Vector
     margin: float
     stiffness: Vector
+    engage_low: Vector = field(init=False, repr=False)
+    engage_high: Vector = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        lo = np.array(self.lower, dtype=np.float64) + self.margin
+        hi = np.array(self.upper, dtype=np.float64) - self.margin
+        if lo.shape != hi.shape or np.any(lo > hi):
+            raise ConfigError("joint-limit springs overlap: margin too large for the range",
+                              key="joint_limits", value=(self.lower, self.upper, self.margin))
+        object.__setattr__(self, "engage_low", lo)
+        object.__setattr__(self, "engage_high", hi)
 
     @classmethod
     def wam(cls, stiffness: npt.ArrayLike | None = None,
@@ -118,6 +129,5 @@ class JointLimitSprings:
     def torque(self, q: Vector) -> Vector:
         """Spring torques, N·m, (7,): positive below ``lower + margin``, negative above
         ``upper - margin``, zero in between."""
-        below = np.minimum(q - (self.lower + self.margin), 0.0)
-        above = np.maximum(q - (self.upper - self.margin), 0.0)
-        return np.asarray(-self.stiffness * (below + above))
+        inside = np.minimum(np.maximum(q, self.engage_low), self.engage_high)
+        return np.asarray(self.stiffness * (inside - q))

@@ -210,3 +210,21 @@ def test_station_model_matches_the_base_frame_chain() -> None:
         r_sb = station_base(arm.side, 0.7)[:3, :3]
         assert np.allclose(np.kron(np.eye(2), r_sb.T) @ kin.j, system_jacobian_base(arm.wam.jacobian(Q)))
         assert arm.tool_x_in_base(kin.p_st, 0.7) == pytest.approx(arm.wam.fk(Q)[0, 3])
+
+
+def test_two_arm_blend_is_the_general_consensus() -> None:
+    from controller.law import _blend
+    from controller.object_pose import consensus
+
+    bent = ArmState(Q + 0.02, np.full(7, 0.1), D, 0.05)
+    a, b = estimate_object(bent, LEFT), estimate_object(REST, RIGHT)
+    fast, general = _blend(a, b, 0.3), consensus([a, b], [0.7, 0.3])
+    assert np.allclose(fast.pose, general.pose) and np.allclose(fast.twist, general.twist)
+
+
+def test_manipulability_option_changes_only_the_nullspace() -> None:
+    gains = replace(GAINS, nullspace=replace(GAINS.nullspace, k_manip=5.0))
+    a = compute(REST, ObjectTarget.at_rest(T_SO), GAINS, LEFT)
+    b = compute(REST, ObjectTarget.at_rest(T_SO), gains, LEFT)
+    assert not np.allclose(a.diagnostics.tau_null, b.diagnostics.tau_null)
+    assert np.allclose(a.diagnostics.tau_task, b.diagnostics.tau_task)

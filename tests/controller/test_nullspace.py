@@ -82,3 +82,19 @@ def test_bad_nullspace_config_raises() -> None:
         NullspaceGains(k_joint=-1.0)
     with pytest.raises(ConfigError):
         JointLimitSprings.wam(stiffness=[1.0] * 6)
+
+
+def test_manipulability_objective_increases_manipulability(
+    wam: WamModel, random_q: Callable[[], np.ndarray]
+) -> None:
+    """Chapter 5's option: the projected gradient P ∇w is an ascent direction of w."""
+    from controller.manipulability import manipulability
+
+    q = random_q()
+    j = wam.jacobian(q)
+    gains = NullspaceGains(k_offset=0.0, k_joint=0.0, k_manip=1.0)
+    tau = project(j, redundancy_torque(j, j[0], 0.0, q, gains)[1:])  # the arm's own nullspace
+    assert np.linalg.norm(tau) > 0
+    w0 = manipulability(j)
+    w1 = manipulability(wam.jacobian(q + 1e-3 * tau / np.linalg.norm(tau)))
+    assert w1 > w0
