@@ -217,9 +217,13 @@ class CornerConfig:
     Faces: ``half_width`` along the edge, floor ``depth`` in -y, wall ``height`` in +z.
     Contact: per sample point, normal ``stiffness`` (N/m) and ``damping`` (N·s/m), tangential
     Coulomb ``friction`` (regularised over ``slip_velocity``, m/s).
+    ``tilt_offset`` (roll, pitch about the corner's x and y, rad) tilts the real corner too:
+    its frame is Rz(yaw)·Ry(pitch)·Rx(roll).
     The corner is a block of ``block_mass`` on the table: it stays put while the horizontal
     push is below ``static_friction``·N (N = its weight plus the downward push) and slides
-    with ``kinetic_friction``·N otherwise -- the constant-stiffness run displaced it.
+    with ``kinetic_friction``·N otherwise -- the constant-stiffness run displaced it. With
+    ``breakaway`` > 0 the thresholds are absolute instead: it breaks away above ``breakaway``
+    N and slides against ``sliding`` N.
     """
 
     position: tuple[float, float, float] = (0.0, 0.8 + 0.0637 / 2, -0.0637 / 2)
@@ -239,8 +243,17 @@ class CornerConfig:
     block_mass: float = 5.0
     static_friction: float = 0.5
     kinetic_friction: float = 0.4
+    breakaway: float = 0.0
+    sliding: float = 0.0
+    tilt_offset: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
+        _req(len(self.tilt_offset) == 2 and _finite(self.tilt_offset)
+             and all(abs(a) < 1.0 for a in self.tilt_offset), "tilt_offset", self.tilt_offset,
+             "roll and pitch, |angle| < 1 rad")
+        _req(_nonneg((self.breakaway,)), "breakaway", self.breakaway, "a number >= 0 (N)")
+        _req(self.breakaway == 0.0 or (_nonneg((self.sliding,)) and self.sliding <= self.breakaway),
+             "sliding", self.sliding, "0 <= sliding <= breakaway (N)")
         for name in ("position", "offset", "offset_bound"):
             v = getattr(self, name)
             _req(len(v) == 3 and _finite(v), name, v, "3 finite numbers")

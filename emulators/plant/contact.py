@@ -48,6 +48,16 @@ class ContactReport:
     displacement: Vector = field(default_factory=lambda: np.zeros(3))
 
 
+def _rot_x(a: float) -> Matrix:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _rot_y(a: float) -> Matrix:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
 def _point_forces(normals: Matrix, pen: Matrix, vel: Matrix, *, k: float, c: float,
                   mu: float, v_s: float) -> Matrix:
     """Penalty + friction forces on the object at contact points, (n, 3).
@@ -80,9 +90,9 @@ class Corner:
         self.cfg = cfg
         self._pipe, self._ends, self._r = pipe, pipe[[0, -1]], radius
         self._g = gravity
-        yaw = cfg.yaw + offset[3]
-        self._rot = rot_z(yaw)
-        self._cos, self._sin = math.cos(yaw), math.sin(yaw)
+        roll, pitch = cfg.tilt_offset
+        self._rot = rot_z(cfg.yaw + offset[3]) @ _rot_y(pitch) @ _rot_x(roll)
+        self._rows = tuple(tuple(float(x) for x in col) for col in self._rot.T)
         self._origin0 = np.array(cfg.position) + np.array(offset[:3])
         self._shift = np.zeros(2)
         self._vel = np.zeros(2)
@@ -108,13 +118,14 @@ class Corner:
         """
         cfg, r = self.cfg, self._r
         ox, oy = self._origin0[0] + self._shift[0], self._origin0[1] + self._shift[1]
-        oz, c, s = self._origin0[2], self._cos, self._sin
+        oz = self._origin0[2]
+        (ax, ay, az), (bx, by, bz), (cx, cy, cz) = self._rows  # corner axes in {S}
         xs, ys, zs = [], [], []
         for px, py, pz in (e0, e1):
-            dx, dy = px - ox, py - oy
-            xs.append(c * dx + s * dy)
-            ys.append(c * dy - s * dx)
-            zs.append(pz - oz)
+            dx, dy, dz = px - ox, py - oy, pz - oz
+            xs.append(ax * dx + ay * dy + az * dz)
+            ys.append(bx * dx + by * dy + bz * dz)
+            zs.append(cx * dx + cy * dy + cz * dz)
         if min(xs) > cfg.half_width or max(xs) < -cfg.half_width:
             return False
         lo_y, hi_y, lo_z, hi_z = min(ys), max(ys), min(zs), max(zs)
@@ -172,14 +183,18 @@ class Corner:
         if speed == 0.0 and not self._push.any():
             return
         normal = max(cfg.block_mass * self._g - self._push[2], 0.0)
+        if cfg.breakaway > 0.0:
+            hold, slide = cfg.breakaway, cfg.sliding
+        else:
+            hold, slide = cfg.static_friction * normal, cfg.kinetic_friction * normal
         f_h = self._push[:2]
         if speed == 0.0:
             mag = math.hypot(f_h[0], f_h[1])
-            if mag <= cfg.static_friction * normal:
+            if mag <= hold:
                 return
-            fric = -cfg.kinetic_friction * normal * f_h / mag
+            fric = -slide * f_h / mag
         else:
-            fric = -cfg.kinetic_friction * normal * self._vel / speed
+            fric = -slide * self._vel / speed
         new_vel = self._vel + h * (f_h + fric) / cfg.block_mass
         if speed > 0.0 and float(new_vel @ self._vel) <= 0.0:
             new_vel = np.zeros(2)

@@ -2,14 +2,16 @@
 
 Geometry (Figure 4.1): bases 1.0 m apart on the x axis of {S} (at x = ∓0.5), links 0.5 m,
 joints about z, so the arms move in the x-y plane (a horizontal table: gravity along -z does
-no work). The thesis gives the arms no masses; we use uniform rods of ``link_mass``.
+no work). The thesis gives the arms no masses; we use uniform rods of ``link_masses``.
 
 The object is a rod ``object_length`` long on a planar joint (x, y, θ). The thesis' object
 was massless, "a stiff virtual spring between the two manipulator tool frames"; here it is a
 light rigid rod pinned to both tool points (3-D point grasps: forces, no moments, as 4.1.1
 specifies, so the closed chain keeps 4 + 3 - 4 = 3 DOF: the object pose (4.1)). The grasp
 points are p_1 = [-0.1, 0] and p_2 = [0.1, 0] in the object frame -- the thesis prints
-p_1 as "[-1 0]", which does not fit a 0.2 m object.
+p_1 as "[-1 0]", which does not fit a 0.2 m object. The grasps are rigid (no compliance),
+the limit of the thesis' stiff spring; the internal force along the rod is the squeeze force
+of the ground truth.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from emulators.plant.config import (
 )
 from emulators.plant.geometry import rot_z
 from emulators.plant.plant import Plant
+from wamcell.config import require
 from wamcell.errors import ConfigError
 
 ARM_NAMES = ("left", "right")
@@ -40,8 +43,8 @@ ARM_NAMES = ("left", "right")
 class PlanarConfig:
     """The 2-D cell: geometry (m, kg), initial object pose (x, y, θ) in {S}, reality."""
 
-    link_length: float = 0.5
-    link_mass: float = 1.0
+    link_lengths: tuple[float, float] = (0.5, 0.5)
+    link_masses: tuple[float, float] = (1.0, 1.0)
     base_separation: float = 1.0
     object_length: float = 0.2
     object_mass: float = 0.1
@@ -52,22 +55,26 @@ class PlanarConfig:
     grasped: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("link_length", "link_mass", "base_separation", "object_length",
-                     "object_mass"):
+        for name in ("link_lengths", "link_masses"):
             v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"{name} = {v!r} (expected a number > 0)", key=name,
-                                  value=v, expected="a number > 0")
+            require(len(v) == 2 and all(isinstance(x, int | float) and math.isfinite(x) and x > 0
+                                        for x in v), name, v, "2 numbers > 0")
+        for name in ("base_separation", "object_length", "object_mass"):
+            v = getattr(self, name)
+            require(isinstance(v, int | float) and math.isfinite(v) and v > 0, name, v,
+                    "a number > 0")
 
 
-def rr_arm_model(name: str, base_x: float, length: float, mass: float) -> pin.Model:
-    """One planar RR arm (joints ``{name}_j1``, ``{name}_j2``, tool frame ``{name}_tool``)."""
+def rr_arm_model(name: str, base_x: float, lengths: tuple[float, float],
+                 masses: tuple[float, float]) -> pin.Model:
+    """One planar RR arm (joints ``{name}_j1``, ``{name}_j2``, tool frame ``{name}_tool``);
+    links are uniform rods (m, kg)."""
     model = pin.Model()
-    rod = pin.Inertia(mass, np.array([length / 2, 0.0, 0.0]),
-                      np.diag([1e-6, mass * length**2 / 12, mass * length**2 / 12]))
     placement = pin.SE3(np.eye(3), np.array([base_x, 0.0, 0.0]))
     parent = 0
-    for i in (1, 2):
+    for i, (length, mass) in enumerate(zip(lengths, masses, strict=True), start=1):
+        rod = pin.Inertia(mass, np.array([length / 2, 0.0, 0.0]),
+                          np.diag([1e-6, mass * length**2 / 12, mass * length**2 / 12]))
         parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"{name}_j{i}",
                                 np.array([1e3]), np.array([1e3]), np.array([-1e9]),
                                 np.array([1e9]))
@@ -77,21 +84,21 @@ def rr_arm_model(name: str, base_x: float, length: float, mass: float) -> pin.Mo
     return model
 
 
-def rr_ik(base_x: float, length: float, target: tuple[float, float], outward: float
-          ) -> tuple[float, float]:
+def rr_ik(base_x: float, lengths: tuple[float, float], target: tuple[float, float],
+          outward: float) -> tuple[float, float]:
     """Joint angles putting the tip of an RR arm at ``target``; the elbow on the ``outward``
     side (sign of x relative to the base). ConfigError if the target is out of reach."""
+    l1, l2 = lengths
     x, y = target[0] - base_x, target[1]
-    c2 = (x * x + y * y - 2 * length * length) / (2 * length * length)
+    c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     if abs(c2) > 1.0:
         raise ConfigError(f"target {target} out of reach of the arm at x = {base_x}",
                           key="object_pose", value=target, expected="a reachable pose")
     best: tuple[float, float] | None = None
     for sign in (1.0, -1.0):
         th2 = sign * math.acos(c2)
-        th1 = math.atan2(y, x) - math.atan2(length * math.sin(th2), length + length * math.cos(th2))
-        elbow_x = length * math.cos(th1)
-        if best is None or elbow_x * outward > length * math.cos(best[0]) * outward:
+        th1 = math.atan2(y, x) - math.atan2(l2 * math.sin(th2), l1 + l2 * math.cos(th2))
+        if best is None or math.cos(th1) * outward > math.cos(best[0]) * outward:
             best = (th1, th2)
     assert best is not None
     return best
@@ -100,9 +107,9 @@ def rr_ik(base_x: float, length: float, target: tuple[float, float], outward: fl
 def planar_cell(cfg: PlanarConfig | None = None) -> Plant:
     """Build the 2-D cell plant, both hands holding the object if ``cfg.grasped``."""
     cfg = cfg or PlanarConfig()
-    half, length = cfg.base_separation / 2, cfg.link_length
+    half, lengths = cfg.base_separation / 2, cfg.link_lengths
     bases = (-half, half)
-    arms = [ArmSpec(n, rr_arm_model(n, b, length, cfg.link_mass), f"{n}_tool")
+    arms = [ArmSpec(n, rr_arm_model(n, b, lengths, cfg.link_masses), f"{n}_tool")
             for n, b in zip(ARM_NAMES, bases, strict=True)]
     ox, oy, th = cfg.object_pose
     lo = cfg.object_length
@@ -115,7 +122,7 @@ def planar_cell(cfg: PlanarConfig | None = None) -> Plant:
     cell = assemble(arms, obj, 9.81, planar=True)
     rot = rot_z(th)
     tips = [(ox + rot[0, 0] * s * lo / 2, oy + rot[1, 0] * s * lo / 2) for s in (-1.0, 1.0)]
-    q0 = [rr_ik(b, length, tip, math.copysign(1.0, b)) for b, tip in zip(bases, tips, strict=True)]
+    q0 = [rr_ik(b, lengths, tip, math.copysign(1.0, b)) for b, tip in zip(bases, tips, strict=True)]
     pcfg = PlantConfig(
         substep=cfg.substep, seed=cfg.seed,
         left=ArmSetup(q0=q0[0], joints=cfg.joints), right=ArmSetup(q0=q0[1], joints=cfg.joints),

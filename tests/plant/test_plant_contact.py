@@ -50,6 +50,16 @@ def test_corner_yaw_and_offset_move_its_faces() -> None:
     assert force == pytest.approx([corner.cfg.stiffness * 1e-3, 0.0, 0.0], abs=1e-9)
 
 
+def test_tilted_corner_floor_pushes_along_its_tilted_normal() -> None:
+    cfg = CornerConfig(position=(0.0, 0.0, 0.0), tilt_offset=(0.2, 0.0))
+    corner = Corner(cfg, (0.0, 0.0, 0.0, 0.0), POINT, R, 9.81)
+    normal = corner.rotation[:, 2]
+    assert normal == pytest.approx([0.0, -np.sin(0.2), np.cos(0.2)])
+    force, _ = corner.wrench(EYE, np.array([0.0, 0.0, 0.0]) + (R - 1e-3) * normal - 0.1 *
+                             corner.rotation[:, 1], ZERO, ZERO)
+    assert force == pytest.approx(cfg.stiffness * 1e-3 * normal)
+
+
 def test_no_contact_no_force() -> None:
     corner = _corner()
     force, moment = corner.wrench(EYE, np.array([0.0, -0.2, 0.2]), ZERO, ZERO)
@@ -101,12 +111,16 @@ def test_object_rests_on_the_corner_floor_at_mg_over_k(ideal: Callable[..., Plan
     assert truth.contacts[0].points == n
 
 
-@pytest.mark.parametrize(("push", "moves"), [(20.0, False), (60.0, True)])
+@pytest.mark.parametrize(("push", "moves", "absolute"),
+                         [(20.0, False, False), (60.0, True, False), (40.0, False, True),
+                          (60.0, True, True)])
 def test_corner_slides_only_when_pushed_too_hard(ideal: Callable[..., PlantConfig], push: float,
-                                                 moves: bool) -> None:
+                                                 moves: bool, absolute: bool) -> None:
     # object lying in the corner; push it into the wall (+y) with a constant force.
-    # Threshold: static_friction * (block + object weight) = 0.5 * 6.78 * 9.81 = 33 N.
-    corner = CornerConfig(position=(0.0, R, 0.6 - R))
+    # Threshold: static_friction * (block + object weight) = 0.5 * 6.78 * 9.81 = 33 N,
+    # or the absolute breakaway force of 50 N.
+    corner = CornerConfig(position=(0.0, R, 0.6 - R), breakaway=50.0 if absolute else 0.0,
+                          sliding=30.0 if absolute else 0.0)
     plant = wam_cell(ideal(corner=corner, grasp=GraspConfig(stand=False,
                                                              stand_pose=Pose((0.0, 0.0, 0.6)))))
     plant.step(0.2)
@@ -123,7 +137,8 @@ def test_broad_phase_never_misses_a_contact() -> None:
     """Random pipe poses around the corner and the bar: contact implies ``near``."""
     rng = np.random.default_rng(3)
     pipe = np.linspace([-0.6, 0.0, 0.0], [0.6, 0.0, 0.0], 7)
-    corner = Corner(CornerConfig(position=(0.0, 0.0, 0.0)), (0.0, 0.0, 0.0, 0.3), pipe, R, 9.81)
+    corner = Corner(CornerConfig(position=(0.0, 0.0, 0.0), tilt_offset=(0.1, -0.2)),
+                    (0.0, 0.0, 0.0, 0.3), pipe, R, 9.81)
     bar = Bar(BarConfig(position=(0.0, 0.0), z_range=(-0.5, 0.5)), pipe, R)
     hits = 0
     for _ in range(3000):

@@ -18,11 +18,15 @@ def _tip(base_x: float, th1: float, th2: float, length: float = 0.5) -> tuple[fl
 
 
 def test_ik_reaches_target_with_elbow_outward() -> None:
-    th1, th2 = rr_ik(-0.5, 0.5, (-0.1, 0.5), outward=-1.0)
+    th1, th2 = rr_ik(-0.5, (0.5, 0.5), (-0.1, 0.5), outward=-1.0)
     assert _tip(-0.5, th1, th2) == pytest.approx((-0.1, 0.5), abs=1e-12)
     assert 0.5 * math.cos(th1) < 0  # elbow left of the left base
     with pytest.raises(ConfigError):
-        rr_ik(-0.5, 0.5, (1.0, 1.0), outward=-1.0)
+        rr_ik(-0.5, (0.5, 0.5), (1.0, 1.0), outward=-1.0)
+    th1, th2 = rr_ik(0.5, (0.6, 0.4), (0.1, 0.5), outward=1.0)
+    tip = (0.5 + 0.6 * math.cos(th1) + 0.4 * math.cos(th1 + th2),
+           0.6 * math.sin(th1) + 0.4 * math.sin(th1 + th2))
+    assert tip == pytest.approx((0.1, 0.5), abs=1e-12)
 
 
 def test_initial_cell_holds_the_object_between_the_tool_points() -> None:
