@@ -59,18 +59,37 @@ def _rot_y(a: float) -> Matrix:
 
 
 def _point_forces(normals: Matrix, pen: Matrix, vel: Matrix, *, k: float, c: float,
-                  mu: float, v_s: float) -> Matrix:
+                  mu: float, v_s: float, h_over_m: float) -> Matrix:
     """Penalty + friction forces on the object at contact points, (n, 3).
 
     ``normals`` point out of the body into free space (the push direction on the object),
     ``pen`` penetrations (n,), ``vel`` object surface velocities at the points (n, 3).
+    The friction is explicit; its slope at zero slip, μ·f_n/v_s, would reverse the slip of a
+    light body within one substep (the pipe's roll inertia is tiny), so the regularisation
+    widens to v_s' = max(v_s, μ·f_n·h/m) with m a lower bound of the object's effective mass
+    at a contact point (``h_over_m`` = h/m): stable for any step, exact Coulomb when sliding.
     """
     vn = np.einsum("ij,ij->i", vel, normals)
     fn = np.maximum(k * pen - c * vn, 0.0)
     vt = vel - vn[:, None] * normals
-    speed = np.sqrt(np.einsum("ij,ij->i", vt, vt) + v_s * v_s)
+    v_reg = np.maximum(v_s, mu * fn * h_over_m)
+    speed = np.sqrt(np.einsum("ij,ij->i", vt, vt) + v_reg * v_reg)
     out: Matrix = fn[:, None] * normals - (mu * fn / speed)[:, None] * vt
     return out
+
+
+def effective_mass_bound(mass: float, inertia: tuple[float, float, float], axis: int,
+                         reach: float, radius: float) -> float:
+    """A lower bound (kg) of the pipe's effective mass for a force at any surface point.
+
+    1/m_eff = 1/m + (r x t)ᵀ I⁻¹ (r x t) for a unit force t at lever r; for a pipe of radius
+    R with |r| along the axis <= ``reach``, the axial component of r x t is at most R and the
+    transverse ones at most reach + R.
+    """
+    axial = inertia[axis]
+    transverse = min(i for j, i in enumerate(inertia) if j != axis)
+    inv = 1.0 / mass + radius**2 / max(axial, 1e-12) + (reach + radius) ** 2 / max(transverse, 1e-12)
+    return 1.0 / inv
 
 
 class Corner:
@@ -86,8 +105,9 @@ class Corner:
     name = "corner"
 
     def __init__(self, cfg: CornerConfig, offset: tuple[float, float, float, float],
-                 pipe: Matrix, radius: float, gravity: float) -> None:
+                 pipe: Matrix, radius: float, gravity: float, *, h_over_m: float = 0.0) -> None:
         self.cfg = cfg
+        self._h_over_m = h_over_m
         self._pipe, self._ends, self._r = pipe, pipe[[0, -1]], radius
         self._g = gravity
         roll, pitch = cfg.tilt_offset
@@ -154,7 +174,7 @@ class Corner:
         arm = cpts - center
         vel = v_o + np.cross(w, arm)
         f = _point_forces(normals, pen, vel, k=cfg.stiffness, c=cfg.damping, mu=cfg.friction,
-                          v_s=cfg.slip_velocity)
+                          v_s=cfg.slip_velocity, h_over_m=self._h_over_m)
         force, moment = f.sum(axis=0), np.cross(arm, f).sum(axis=0)
         self._push = -force
         self.report = ContactReport(self.name, force, moment, n_f + n_w, float(pen.max()),
@@ -208,8 +228,10 @@ class Bar:
 
     name = "bar"
 
-    def __init__(self, cfg: BarConfig, pipe: Matrix, radius: float) -> None:
+    def __init__(self, cfg: BarConfig, pipe: Matrix, radius: float, *, h_over_m: float = 0.0
+                 ) -> None:
         self.cfg = cfg
+        self._h_over_m = h_over_m
         self._ends, self._r = pipe[[0, -1]], radius
         x, y = cfg.position
         self._p0 = np.array([x, y, cfg.z_range[0]])
@@ -237,7 +259,8 @@ class Bar:
         arm = cpt - center
         vel = v_o + np.cross(w, arm)
         f = _point_forces(n[None, :], np.array([pen]), vel[None, :], k=cfg.stiffness,
-                          c=cfg.damping, mu=cfg.friction, v_s=cfg.slip_velocity)[0]
+                          c=cfg.damping, mu=cfg.friction, v_s=cfg.slip_velocity,
+                          h_over_m=self._h_over_m)[0]
         moment = np.cross(arm, f)
         self.report = ContactReport(self.name, f, moment, 1, pen)
         return f, moment

@@ -16,8 +16,8 @@ import pinocchio as pin
 
 from emulators.plant.assembly import CellModel
 from emulators.plant.config import ArmSetup, PlantConfig, Pose
-from emulators.plant.contact import Bar, Corner
-from emulators.plant.geometry import axis_points, pose_matrix
+from emulators.plant.contact import Bar, Corner, effective_mass_bound
+from emulators.plant.geometry import AXES, axis_points, pose_matrix
 from wamcell.errors import ConfigError
 
 Vector = npt.NDArray[np.float64]
@@ -125,6 +125,9 @@ def contact_bodies(cfg: PlantConfig, planar: bool, rng: np.random.Generator
                           value="planar", expected="no corner/bar in the planar cell")
     obj = cfg.object
     pipe = axis_points(obj.axis, obj.length, obj.center, obj.samples)
+    m_min = effective_mass_bound(obj.mass, obj.inertia, AXES[obj.axis],
+                                 abs(obj.center) + obj.length / 2, obj.radius)
+    stab = cfg.substep / m_min
     if cfg.corner is not None:
         cc = cfg.corner
         draw = rng.uniform(-1.0, 1.0, 4)
@@ -132,7 +135,7 @@ def contact_bodies(cfg: PlantConfig, planar: bool, rng: np.random.Generator
                cc.offset[1] + draw[1] * cc.offset_bound[1],
                cc.offset[2] + draw[2] * cc.offset_bound[2],
                cc.yaw_offset + draw[3] * cc.yaw_offset_bound)
-        contacts.append(Corner(cc, off, pipe, obj.radius, cfg.gravity))
+        contacts.append(Corner(cc, off, pipe, obj.radius, cfg.gravity, h_over_m=stab))
     if cfg.bar is not None:
-        contacts.append(Bar(cfg.bar, pipe, obj.radius))
+        contacts.append(Bar(cfg.bar, pipe, obj.radius, h_over_m=stab))
     return contacts

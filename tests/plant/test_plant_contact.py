@@ -75,6 +75,17 @@ def test_contact_friction_opposes_sliding() -> None:
     assert force[0] == pytest.approx(-0.4 * fn, rel=1e-3)  # |v_t| = 50 slip velocities
 
 
+def test_friction_regularisation_widens_so_one_substep_cannot_reverse_the_slip() -> None:
+    h_over_m = 0.002 / 0.1  # a 0.1 kg body, 2 ms substeps
+    cfg = CornerConfig(position=(0.0, 0.0, 0.0), friction=0.5, damping=0.0, stiffness=1e5)
+    corner = Corner(cfg, (0.0, 0.0, 0.0, 0.0), POINT, R, 9.81, h_over_m=h_over_m)
+    slip = 1e-3
+    force, _ = corner.wrench(EYE, np.array([0.0, -0.1, R - 1e-3]), np.array([slip, 0.0, 0.0]),
+                             ZERO)
+    # one substep of this friction on the 0.1 kg body changes the slip by less than the slip
+    assert 0.0 < -force[0] * h_over_m < slip
+
+
 def test_contact_damping_adds_to_the_spring_while_pressing() -> None:
     corner = _corner(damping=200.0)
     force, _ = corner.wrench(EYE, np.array([0.0, -0.1, R - 1e-3]), np.array([0.0, 0.0, -0.01]),
@@ -152,3 +163,17 @@ def test_broad_phase_never_misses_a_contact() -> None:
                 hits += 1
                 assert body.near(e0, e1)  # type: ignore[arg-type]
     assert hits > 300
+
+
+@pytest.mark.parametrize("substep", [0.0005, 0.002])
+def test_object_pushed_into_the_bar_settles_at_f_over_k(free_object: Callable[..., PlantConfig],
+                                                        substep: float) -> None:
+    bar = BarConfig(position=(0.0, R + 0.0125 + 0.001), stiffness=1e5, damping=200.0)
+    plant = wam_cell(free_object(bar=bar, substep=substep))
+    plant.apply_object_wrench([0.0, 50.0, 0.0], [0.0, 0.0, 0.0])
+    plant.step(0.5)
+    truth = plant.truth()
+    # without the widened friction regularisation the pipe's roll (I_xx = 0.00135 kg·m²)
+    # rang in a limit cycle at 2 ms, with ±6.5 N of friction along z
+    assert truth.contact_wrench[:3] == pytest.approx([0.0, -50.0, 0.0], abs=1e-6)
+    assert truth.contacts[0].penetration == pytest.approx(50.0 / 1e5, rel=1e-6)
