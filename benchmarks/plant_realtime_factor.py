@@ -9,7 +9,7 @@ in 2 ms chunks. Each figure is the median of 3 runs of ``SIM_S`` simulated secon
 A second figure runs the same load on simulated time (``SimEventLoop``) with the plant task at
 1 kHz and the 500 Hz writer going through the device ports, i.e. with asyncio's overhead.
 
-    python benchmarks/plant_realtime_factor.py [SIM_S]
+    python benchmarks/plant_realtime_factor.py [SIM_S [SUBSTEP_S]]
 """
 
 from __future__ import annotations
@@ -36,14 +36,15 @@ RUNS = 3
 CONTROL_PERIOD = 0.002
 
 
-def _cell() -> Plant:
+def _cell(substep: float) -> Plant:
     arm = ArmSetup(joints=TYPICAL_WAM_JOINTS, rail=TYPICAL_RAIL)
-    cfg = PlantConfig(object=EXPERIMENT_1_OBJECT, left=arm, right=arm, corner=CornerConfig())
+    cfg = PlantConfig(substep=substep, object=EXPERIMENT_1_OBJECT, left=arm, right=arm,
+                      corner=CornerConfig())
     return wam_cell(cfg, grasped=True)
 
 
-def _direct(sim_s: float) -> float:
-    plant, wam = _cell(), wam7()
+def _direct(sim_s: float, substep: float) -> float:
+    plant, wam = _cell(substep), wam7()
     steps = round(sim_s / CONTROL_PERIOD)
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -53,8 +54,8 @@ def _direct(sim_s: float) -> float:
     return sim_s / (time.perf_counter() - t0)
 
 
-def _on_sim_loop(sim_s: float) -> float:
-    plant, wam = _cell(), wam7()
+def _on_sim_loop(sim_s: float, substep: float) -> float:
+    plant, wam = _cell(substep), wam7()
     arms = [a for a, _ in ports(plant).values()]
 
     async def main() -> None:
@@ -79,9 +80,10 @@ def _on_sim_loop(sim_s: float) -> float:
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     sim_s = float(args[0]) if args else 4.0
-    plant = _cell()
-    direct = statistics.median(_direct(sim_s) for _ in range(RUNS))
-    looped = statistics.median(_on_sim_loop(sim_s) for _ in range(RUNS))
+    substep = float(args[1]) if len(args) > 1 else PlantConfig().substep
+    plant = _cell(substep)
+    direct = statistics.median(_direct(sim_s, substep) for _ in range(RUNS))
+    looped = statistics.median(_on_sim_loop(sim_s, substep) for _ in range(RUNS))
     print(f"cell: 2 WAMs + rails + object (2 rigid grasps) + corner, substep "
           f"{plant.substep * 1e3:.2f} ms, nq={plant.q.size}, nv={plant.v.size}")
     print(f"wall time per substep: {plant.substep / direct * 1e6:.1f} us (direct stepping)")

@@ -4,8 +4,10 @@ The object is a pipe: a segment along one axis of {O} with outer radius r. Conta
 penalty springs with damping, only while penetrating: normal force
 f_n = max(0, k·δ + c·δ̇) along the face normal, plus regularised Coulomb friction
 -μ·f_n·v_t/sqrt(|v_t|² + v_s²) tangentially. Forces are evaluated from the state at the start
-of each substep (explicit); the plant's substep keeps ω·h small for the stiffnesses used
-(k = 1e5 N/m on ~2 kg effective mass: ω·h ≈ 0.1 at h = 0.5 ms).
+of each substep (explicit). Stable while ω·h < 2 with ω = sqrt(k/m_eff): k = 1e5 N/m on the
+bare pipe (m_eff ≈ 0.7 kg) gives ω·h ≈ 0.2 at h = 0.5 ms (the bar test settles at F/k up to
+k = 1e6 N/m and h = 2 ms); the friction's regularisation widens with the normal force so that
+it stays stable too (see ``_point_forces``).
 
 Each body returns the wrench on the object in {S} -- force, and moment about the object
 frame origin -- and keeps a :class:`ContactReport` of the last evaluation for ground truth.
