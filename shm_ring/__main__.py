@@ -6,7 +6,8 @@ It opens a zenoh ring node, prints ``{"event": "ready", "locators": [...]}`` (th
 it really listens on), waits for its peers, then runs ``--cycles`` control cycles at
 ``--period`` on real time, publishing a record each cycle. Events go to stdout as JSON lines:
 ``ready``, ``peers``, ``fired`` (the trigger took effect: cycle, monotonic time, index),
-``lost`` (a peer went stale or away), ``done`` (counters). SIGTERM/SIGINT stop it cleanly.
+``lost`` (a peer went stale or away), ``back`` (it is fresh again), ``done`` (counters).
+SIGTERM/SIGINT stop it cleanly.
 
 Exit status: 0 done, 2 bad arguments, 3 a peer was lost with ``--exit-on-loss``, 4 transport
 failure or no peer within ``--wait-peer``.
@@ -136,14 +137,16 @@ async def _cycles(node: RingNode, clock: RealClock, a: argparse.Namespace, stop:
 
 
 async def _watch_losses(node: RingNode, stop: asyncio.Event, exit_on_loss: bool) -> None:
-    seen = 0
+    """Emit ``lost`` for each peer loss, then ``back`` when that peer is fresh again."""
     while True:
-        await node.wait_until(lambda n=seen: len(node.losses) > n, timeout=3600.0)  # type: ignore[misc]
-        loss = node.losses[seen]
-        seen += 1
+        loss = await node.wait_peer_lost(timeout=3600.0)
         _emit("lost", node=loss.node_id, reason=loss.reason, t=loss.at)
         if exit_on_loss:
             stop.set()
+            return
+        peer = loss.node_id
+        await node.wait_until(lambda p=peer: not node.slot(p).lost, timeout=3600.0)  # type: ignore[misc]
+        _emit("back", node=peer, t=node.clock.now())
 
 
 def clean_shm(a: argparse.Namespace) -> int:

@@ -30,13 +30,13 @@ class NodeProc:
             env=os.environ.copy())
         return cls(proc, argv)
 
-    async def event(self, name: str, timeout: float = 20.0) -> dict[str, Any]:
-        """The first event called ``name`` (already read or next to come)."""
+    async def event(self, name: str, timeout: float = 20.0, nth: int = 0) -> dict[str, Any]:
+        """The ``nth`` (from 0) event called ``name`` (already read or still to come)."""
         async with asyncio.timeout(timeout):
             while True:
-                for ev in self.events:
-                    if ev.get("event") == name:
-                        return ev
+                named = [ev for ev in self.events if ev.get("event") == name]
+                if len(named) > nth:
+                    return named[nth]
                 if not await self._read_line():
                     raise AssertionError(f"{self.argv} exited ({self.proc.returncode}) before "
                                          f"{name!r}: {self.events} {self.text}")

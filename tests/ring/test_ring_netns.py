@@ -22,7 +22,7 @@ PERIOD = 0.002
 #: The CLI's defaults (python -m shm_ring run): stale after 0.05 s, checked every 0.01 s.
 DETECTION_BOUND_S = 0.05 + 0.01
 
-Ns = tuple[str, str]  # (namespace name, its address)
+Ns = tuple[str, str, str]  # (namespace name, its address, its end of the veth)
 
 
 def _ip(*args: str) -> None:
@@ -49,7 +49,7 @@ def netns_pair() -> Iterator[tuple[Ns, Ns]]:
             _ip("-n", ns, "addr", "add", f"{addr}/30", "dev", dev)
             _ip("-n", ns, "link", "set", dev, "up")
             _ip("-n", ns, "link", "set", "lo", "up")
-        yield (ns_a, addr_a), (ns_b, addr_b)
+        yield (ns_a, addr_a, veth_a), (ns_b, addr_b, veth_b)
     finally:
         for ns in (ns_a, ns_b):
             subprocess.run(["ip", "netns", "del", ns], capture_output=True, check=False)
@@ -59,22 +59,31 @@ def netns_pair() -> Iterator[tuple[Ns, Ns]]:
 
 
 async def test_ring_across_two_network_namespaces(spawn: Spawn, netns_pair: tuple[Ns, Ns]) -> None:
-    (ns_a, addr_a), (ns_b, _) = netns_pair
+    (ns_a, addr_a, _), (ns_b, _, veth_b) = netns_pair
     endpoint = f"tcp/{addr_a}:7447"   # a fixed port is fine: the namespace is ours alone
     pacing = ("--spin", "0.0005", "--period", str(PERIOD))
     a = await spawn("--node", "0", "--listen", endpoint, "--echo", *pacing,
                     prefix=("ip", "netns", "exec", ns_a))
     assert (await a.event("ready"))["locators"] == [endpoint]
-    b = await spawn("--node", "1", "--connect", endpoint, "--arm-at", "100", "--lead", "50",
-                    "--exit-on-loss", *pacing, prefix=("ip", "netns", "exec", ns_b))
+    b = await spawn("--node", "1", "--connect", endpoint, "--arm-at", "100", "--lead", "50", *pacing,
+                    prefix=("ip", "netns", "exec", ns_b))
     fa, fb = await a.event("fired"), await b.event("fired")
     assert fa["trigger"][:2] == fb["trigger"][:2] == [1, 1] and fa["late"] == fb["late"] == 0
     assert abs(fa["t_sched"] - fb["t_sched"]) <= PERIOD / 2 + 0.0005, (fa, fb)
 
-    a.signal(signal.SIGKILL)
-    t_kill = time.monotonic()   # CLOCK_MONOTONIC is shared by all network namespaces
+    # Cable pulled: both processes live, only staleness can tell. Then plugged back in.
+    _ip("-n", ns_b, "link", "set", veth_b, "down")
+    t_down = time.monotonic()   # the link is down by now; CLOCK_MONOTONIC is shared by all netns
     lost = await b.event("lost")
+    assert lost["node"] == 0 and "stale" in lost["reason"] and lost["t"] - t_down <= DETECTION_BOUND_S
+    _ip("-n", ns_b, "link", "set", veth_b, "up")
+    assert (await b.event("back", timeout=30))["node"] == 0
+
+    # The peer process killed: its socket closes, liveliness drops.
+    a.signal(signal.SIGKILL)
+    t_kill = time.monotonic()
+    lost = await b.event("lost", nth=1)
     assert lost["node"] == 0 and lost["t"] - t_kill <= DETECTION_BOUND_S, lost
-    assert await b.finish() == 3
+    assert await b.terminate() == 0
     done = await b.event("done")
     assert done["stats"]["received"] > 100 and done["stats"]["malformed"] == 0
