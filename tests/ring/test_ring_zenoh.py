@@ -192,7 +192,7 @@ def test_open_timeout_is_a_link_error_and_the_process_still_exits() -> None:
         "        await b.open(0, None)\n"
         "    except LinkError as e:\n"
         "        print('LinkError', e)\n"
-        "    await asyncio.sleep(1.0)\n"   # the session arrives meanwhile and is closed
+        "    await asyncio.sleep(0.3)\n"   # the session arrives meanwhile and is closed
         "asyncio.run(main())\n"
     )
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60,
