@@ -6,7 +6,8 @@ It opens a zenoh ring node, prints ``{"event": "ready", "locators": [...]}`` (th
 it really listens on), waits for its peers, then runs ``--cycles`` control cycles at
 ``--period`` on real time, publishing a record each cycle. Events go to stdout as JSON lines:
 ``ready``, ``peers``, ``fired`` (the trigger took effect: cycle, monotonic time, index),
-``lost`` (a peer went stale or away), ``done`` (counters). SIGTERM/SIGINT stop it cleanly.
+``lost`` (a peer went stale or away), ``back`` (it is fresh again), ``done`` (counters).
+SIGTERM/SIGINT stop it cleanly.
 
 Exit status: 0 done, 2 bad arguments, 3 a peer was lost with ``--exit-on-loss``, 4 transport
 failure or no peer within ``--wait-peer``.
@@ -128,18 +129,24 @@ async def _cycles(node: RingNode, clock: RealClock, a: argparse.Namespace, stop:
             node.arm_trigger(cycle + a.lead)
         if not reported and node.fired(cycle) and node.trigger is not None:
             reported = True
-            _emit("fired", cycle=cycle, t=clock.now(), index=node.trajectory_index(10**9, cycle),
+            _emit("fired", cycle=cycle, t=clock.now(), t_sched=t0 + k * a.period,
+                  index=node.trajectory_index(10**9, cycle),
                   trigger=[node.trigger.trigger_id, node.trigger.origin, node.trigger.cycle],
                   late=node.trigger.late_cycles)
         k += 1
 
 
 async def _watch_losses(node: RingNode, stop: asyncio.Event, exit_on_loss: bool) -> None:
+    """Emit ``lost`` for each peer loss, then ``back`` when that peer is fresh again."""
     while True:
         loss = await node.wait_peer_lost(timeout=3600.0)
         _emit("lost", node=loss.node_id, reason=loss.reason, t=loss.at)
         if exit_on_loss:
             stop.set()
+            return
+        peer = loss.node_id
+        await node.wait_until(lambda p=peer: not node.slot(p).lost, timeout=3600.0)  # type: ignore[misc]
+        _emit("back", node=peer, t=node.clock.now())
 
 
 def clean_shm(a: argparse.Namespace) -> int:
