@@ -11,11 +11,11 @@ from wamcell.repl.launch import python_module, start_child
 
 SERVER = """
 import signal, sys, time
-print("booting", flush=True)
-print("READY port=1234", flush=True)
 def stop(*a):
     print("bye", flush=True); sys.exit(0)
 signal.signal(signal.SIGINT, stop)
+print("booting", flush=True)
+print("READY port=1234", flush=True)
 while True:
     time.sleep(1)
 """
