@@ -43,7 +43,8 @@ class FakePucks:
 
     @classmethod
     def standard(cls, link: MemoryCanLink) -> FakePucks:
-        devs = {n: Device(n, 0, MONITOR_VERS, 0, {"P": -1000 * n, "CTS": 4096, "MODE": 0}) for n in range(1, 8)}
+        devs = {n: Device(n, 0, MONITOR_VERS, 0, {"P": -1000 * n, "CTS": 4096, "MODE": 0})
+                for n in range(1, 8)}
         devs[10] = Device(10, 2, 61, 2, {"MODE": 1, "PEN": 0x0D3F1249, "ZERO": 0})
         devs[8] = Device(8, 6, 3, 2, {})
         return cls(link, devs)

@@ -249,16 +249,20 @@ class CanSession:
     async def _raw(self, args: list[str]) -> None:
         frames = [CanFrame.parse(a) for a in args]
         gets = [f for f in frames if not f.can_id & 0x3E0 and len(f.data) == 1 and not f.data[0] & 0x80]
-        senders: set[int] = set()
+        # (sender, byte 0) of the group-6 replies asked for; other feedback groups by sender
+        heads: set[tuple[int, int]] = set()
         for f in gets:
             a = split_id(f.can_id)
-            senders.update(members(Target(a.dest, a.group), self._reachable()))
+            heads.update((n, f.data[0] | 0x80) for n in members(Target(a.dest, a.group), self._reachable()))
+        senders = {n for n, _ in heads}
 
         def match(f: CanFrame) -> bool:
             a = split_id(f.can_id)
-            return a.group and a.dest in FEEDBACK and a.sender in senders
+            if not a.group or a.dest not in FEEDBACK or a.sender not in senders:
+                return False
+            return a.dest != Group.OTHER or (a.sender, f.data[0] if f.data else -1) in heads
 
-        replies = await self.monitor.request(frames, match, len(senders) or 0, self.options.timeout)
+        replies = await self.monitor.request(frames, match, len(heads), self.options.timeout)
         for frame in frames:
             self.out.line(f"sent {frame}  {view_of(frame, self.known)[1]}")
         for reply in replies:

@@ -108,6 +108,8 @@ class CommandTable:
     fallback: Fallback | None = None
     #: one line telling what the fallback does, for ``help``
     fallback_help: str = ""
+    #: more first words to complete (the fallback's vocabulary, e.g. DMC mnemonics)
+    fallback_words: tuple[str, ...] = ()
 
     def add(self, command: Command) -> None:
         names = {command.name, *command.aliases}
@@ -129,14 +131,15 @@ class CommandTable:
         """Run one line. Raises :class:`CommandError` (or the handler's own WamcellError)."""
         if is_comment(line):
             return
-        words = split_line(line)
-        command = self.lookup(words[0])
+        first = line.split(maxsplit=1)[0]
+        command = self.lookup(first)
         if command is None:
+            # the fallback gets the text untouched: DMC has its own quoting and ' comments
             if self.fallback is not None:
                 await self.fallback(line.strip())
                 return
-            raise CommandError(f"unknown command {words[0]!r} (type 'help')")
-        args = words[1:]
+            raise CommandError(f"unknown command {first!r} (type 'help')")
+        args = split_line(line)[1:]
         command.check_arity(args)
         await command.handler(args)
 
@@ -169,7 +172,7 @@ def complete(table: CommandTable, before_cursor: str, words_for: WordSource) -> 
     typing_a_word = bool(before_cursor) and not before_cursor[-1].isspace() and bool(words)
     prefix = words.pop() if typing_a_word else ""
     if not words:
-        return _matching(table.names(), prefix)
+        return _matching([*table.names(), *table.fallback_words], prefix)
     command = table.lookup(words[0])
     if command is None:
         return []
