@@ -92,8 +92,9 @@ class GalilSession:
         for cmd, reply in zip(commands, replies, strict=True):
             meaning = explain(cmd, reply)
             shown.append(meaning)
-            hint = summary(mnemonic_of(cmd))
-            self.out.line(f"{_printable(cmd).strip() or '(empty)':<16} {meaning:<40} {hint}")
+            mnemonic = mnemonic_of(cmd)
+            hint = "" if mnemonic in ("MG", "=") else summary(mnemonic)
+            self.out.line(f"{_printable(cmd).strip() or '(empty)':<16} {meaning:<40} {hint}".rstrip())
         self.out.line(f"{'':<16} ({ms:.2f} ms)")
         failed = [cmd for cmd, reply in zip(commands, replies, strict=True) if isinstance(reply, Error)]
         code, why = (await self._tc1()) if failed else (0, "")
