@@ -32,7 +32,7 @@ def decode(frame: CanFrame) -> dict[str, Any]:
 def test_shipped_file_is_the_generated_one() -> None:
     assert check_shipped()
     done = subprocess.run([sys.executable, "-m", "wamcell.protocols.puck.dbc", "--check"],
-                          capture_output=True, text=True, timeout=60)
+                          check=False, capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stdout + done.stderr
 
 
@@ -55,7 +55,8 @@ def test_reference_vectors() -> None:
     assert decode(CanFrame(0x426, v["stat"])) == {"Header": 0x85, "STAT": 2}
     assert decode(CanFrame(0x426, v["cts"]))["CTS"] == 4096
     pen = decode(CanFrame(0x546, v["pen"]))
-    assert (pen["PEN_velocity"], pen["PEN_display"], pen["PEN_idle_light"], pen["PEN_button"]) == (1, 0x3F, 1, 3)
+    fields = (pen["PEN_velocity"], pen["PEN_display"], pen["PEN_idle_light"], pen["PEN_button"])
+    assert fields == (1, 0x3F, 1, 3)
     assert decode(CanFrame(0x443, v["pos8"]))["Position"] == -36833
     both = decode(CanFrame(0x423, v["pos11"]))
     assert (both["Position"], both["Secondary"], both["Marker"]) == (123456, -654321, 2)
