@@ -76,7 +76,9 @@ def build_parser() -> _Parser:
     p.add_argument("--wake-settle", type=_ms, default=1.0, metavar="MS",
                    help="CAN: wait after waking pucks before checking them (default 1000, libbarrett's)")
     p.add_argument("--sniff", action="store_true", help="CAN: start with live sniffing on")
-    p.add_argument("--echo", action="store_true", help="Galil: skip the controller's echo (serial with EO1)")
+    p.add_argument("--echo", choices=("auto", "on", "off"), default="auto",
+                   help="Galil: skip the controller's echo of each line (serial/pty with EO1); "
+                        "auto = on except over TCP, which never echoes")
     p.add_argument("--history", metavar="FILE", help=f"input history file (default {default_history()})")
     p.add_argument("--no-history", action="store_true", help="keep the input history in memory only")
     return p
@@ -92,7 +94,7 @@ class Args:
     probe: float
     wake_settle: float
     sniff: bool
-    echo: bool
+    echo: str
     history: str | None
     no_history: bool
 
@@ -162,7 +164,7 @@ async def open_session(url: str, args: Args, out: Output) -> AsyncIterator[CanSe
                           sniff=args.sniff)
         session = CanSession(await open_can(url), out, opts)
     else:
-        echo = args.echo
+        echo = args.echo == "on" or (args.echo == "auto" and not url.startswith("tcp://"))
         session = GalilSession(await open_stream(url), out, timeout=args.timeout, echo=echo)
     session.start()
     try:

@@ -1,0 +1,57 @@
+"""``wamcell repl --script`` against our real emulators, each a separate process (CI runs this)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from .conftest import Running, run_repl
+
+pytestmark = pytest.mark.integration
+
+GALIL_SCRIPT = """\
+# the thesis's initialisation of the rail (A.3), by hand
+^R^V
+SP 20000
+HM;BG
+MG _BGA
+bg
+TPA;TEA
+state
+fault amplifier on
+fault no_such_fault on
+history 2
+"""
+
+
+async def test_galil_script_against_the_emulator(galil_emulator: Running, tmp_path: Path) -> None:
+    url, control = galil_emulator.fields["listen"], galil_emulator.fields["control"]
+    res = await run_repl(tmp_path, [url, "--control", control], GALIL_SCRIPT)
+    lines = res.answers()
+    assert res.rc == 1, res.err  # 'bg' and the unknown fault fail; everything else succeeds
+    assert lines[0] == "> ^R^V"
+    assert re.match(r"\^R\^V\s+DMC1816 Rev ", lines[1])
+    assert re.match(r"HM\s+:", lines[7]) and re.match(r"BG\s+:", lines[8])
+    assert any(re.match(r"bg\s+\?", line) for line in lines)
+    assert any(line.strip() == "TC1: 1 Unrecognized command" for line in lines)
+    assert any(re.match(r"TEA\s+-?\d+\s+tell error", line) for line in lines)
+    pairs = (line.split(" = ", 1) for line in lines if " = " in line and not line.startswith(" "))
+    state = {k.strip(): v.strip() for k, v in pairs}
+    assert state["motion"] == "home" and state["motor_on"] == "True"
+    assert "ok" in lines
+    hist = lines[-2:]
+    assert re.match(r"\s+5\s+bg\s+\? \| TC1: 1 Unrecognized command", hist[0])
+    assert re.match(r"\s+6\s+TPA;TEA\s+-?\d+ \| -?\d+", hist[1])
+    err = res.err.splitlines()
+    assert err[0].endswith("script.txt:6: bg: galil (bg): error 1: Unrecognized command")
+    assert "script.txt:10: fault no_such_fault on: emulator: unknown fault 'no_such_fault'" in err[1]
+    assert err[-1].endswith("2 of 11 command(s) failed")
+
+
+async def test_emulate_galil_starts_and_stops_its_own(tmp_path: Path) -> None:
+    res = await run_repl(tmp_path, ["--emulate", "galil"], "TPA\nstate\n")
+    assert res.rc == 0, res.err
+    assert re.match(r"TPA\s+0\s+tell position", res.answers()[1])
+    assert any(line.startswith("faults") for line in res.answers())
