@@ -47,7 +47,7 @@ async def test_galil_script_against_the_emulator(galil_emulator: Running, tmp_pa
     err = res.err.splitlines()
     assert err[0].endswith("script.txt:6: bg: galil (bg): error 1: Unrecognized command")
     assert "script.txt:10: fault no_such_fault on: emulator: unknown fault 'no_such_fault'" in err[1]
-    assert err[-1].endswith("2 of 11 command(s) failed")
+    assert err[-1].endswith("2 of 10 command(s) failed")
 
 
 async def test_emulate_galil_starts_and_stops_its_own(tmp_path: Path) -> None:
