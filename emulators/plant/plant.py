@@ -76,11 +76,11 @@ class Plant:
         self._prox = pin.ProximalSettings(1e-12, 1e-9, 3)
         t = dof_tables(cell, self._setups, self._rng)
         self._tables = t
-        self._fi, self._fc_f, self._fv_f, self._vs_f = t.friction_ix, t.coulomb, t.viscous, \
-            t.stiction
-        self._has_friction = bool(t.coulomb.size)
-        self._si, self._lo, self._hi, self._k, self._c = t.stop_ix, t.lower, t.upper, \
-            t.stiffness, t.damping
+        # flat attributes: read every substep
+        self._fi, self._fc_f, self._fv_f = t.friction_ix, t.coulomb, t.viscous
+        self._vs_f, self._has_friction = t.stiction, bool(t.coulomb.size)
+        self._si, self._lo, self._hi = t.stop_ix, t.lower, t.upper
+        self._k, self._c = t.stiffness, t.damping
         self._arm0 = t.rotor
         self._model.armature = t.rotor
         self._q = initial_q(cell, self._setups, cfg.grasp.stand_pose)
@@ -107,7 +107,8 @@ class Plant:
         return self._h
 
     def attach_clock(self, now: Callable[[], float]) -> None:
-        """Follow ``now()`` (e.g. ``SimClock().now``): plant time 0 is ``now()`` at this call."""
+        """Follow ``now()`` (e.g. ``SimClock().now``) from here on: the plant's time goes on
+        from where it is, offset to the clock's."""
         self._now = now
         self._t0 = now() - self.time
 
@@ -120,8 +121,8 @@ class Plant:
 
     def step(self, dt: float) -> None:
         """Advance ``dt`` seconds; ConfigError unless dt is a whole number (>= 0) of substeps."""
-        n = round(dt / self._h)
-        if not math.isfinite(dt) or n < 0 or abs(n * self._h - dt) > 1e-9 * max(1.0, dt):
+        n = round(dt / self._h) if math.isfinite(dt) else -1
+        if n < 0 or abs(n * self._h - dt) > 1e-9 * max(1.0, dt):
             raise ConfigError(f"step dt = {dt!r} s", key="dt", value=dt,
                               expected=f"a whole number of substeps of {self._h} s")
         self._run(n)

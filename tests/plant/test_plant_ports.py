@@ -156,5 +156,7 @@ def test_step_must_be_whole_substeps(ideal: Callable[..., PlantConfig]) -> None:
     plant: Plant = wam_cell(ideal())
     with pytest.raises(ConfigError):
         plant.step(0.0007)
-    with pytest.raises(ConfigError):
-        plant.step(-0.001)
+    for bad in (-0.001, float("nan"), float("inf")):
+        with pytest.raises(ConfigError):
+            plant.step(bad)
+    assert plant.time == 0.0
