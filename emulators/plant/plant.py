@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from emulators.plant.assembly import CellModel
+from emulators.plant.assembly import ArmLayout, CellModel
 from emulators.plant.config import ArmSetup, PlantConfig
 from emulators.plant.contact import Bar, Corner
 from emulators.plant.friction import friction_damping, stop_damping, stop_force
@@ -94,6 +94,13 @@ class Plant:
         self.grasps = GraspSet(cell, self._model, self._data, cfg.grasp, cfg.object.grasps)
         if cfg.grasp.stand:
             self.grasps.hold_on_stand(self._q)
+
+    def _arm(self, arm: int) -> ArmLayout:
+        """The layout of arm ``arm`` (0 = left, 1 = right); ConfigError for another index."""
+        if not (isinstance(arm, int) and 0 <= arm < len(self.cell.arms)):
+            raise ConfigError(f"arm = {arm!r}", key="arm", value=arm,
+                              expected=f"an arm index 0..{len(self.cell.arms) - 1}")
+        return self.cell.arms[arm]
 
     # --- time ---------------------------------------------------------------------------
 
@@ -196,7 +203,7 @@ class Plant:
 
         ControlError (and the previous torques stay) unless ``tau`` is ``dof`` finite numbers.
         """
-        layout = self.cell.arms[arm]
+        layout = self._arm(arm)
         t = np.asarray(tau, dtype=np.float64)
         if t.shape != (layout.dof,) or not np.all(np.isfinite(t)):
             raise ControlError(f"{layout.name} torques must be {layout.dof} finite numbers, "
@@ -206,7 +213,7 @@ class Plant:
 
     def set_rail_force(self, arm: int, force: float) -> None:
         """Motor force on arm ``arm``'s sled, N, clamped to its limit; ControlError if bad."""
-        layout = self.cell.arms[arm]
+        layout = self._arm(arm)
         if not layout.has_rail:
             raise ControlError(f"arm {layout.name} has no rail")
         f = float(force)
@@ -230,30 +237,32 @@ class Plant:
 
     def grasp(self, arm: int) -> None:
         """Close hand ``arm`` on the object (DeviceError if it is out of reach)."""
+        self._arm(arm)
         self.grasps.engage(arm, self._q)
 
     def release(self, arm: int) -> None:
         """Open hand ``arm``."""
+        self._arm(arm)
         self.grasps.release(arm, self._q, self._v)
 
     # --- sensors (what the devices measure) ----------------------------------------------
 
     def joint_positions(self, arm: int) -> Vector:
         """Joint angles as the encoders see them before quantisation (true + offset), rad."""
-        out: Vector = self._q[self.cell.arms[arm].q_slice] + self._tables.encoder_offsets[arm]
+        out: Vector = self._q[self._arm(arm).q_slice] + self._tables.encoder_offsets[arm]
         return out
 
     def joint_velocities(self, arm: int) -> Vector:
         """Joint velocities, rad/s."""
-        return self._v[self.cell.arms[arm].v_slice].copy()
+        return self._v[self._arm(arm).v_slice].copy()
 
     def rail_position(self, arm: int) -> float:
         """Sled position from the home index mark, m (d of (3.3)/(3.4))."""
-        return float(self._q[self.cell.arms[arm].rail_q])
+        return float(self._q[self._arm(arm).rail_q])
 
     def rail_velocity(self, arm: int) -> float:
         """Sled velocity, m/s."""
-        return float(self._v[self.cell.arms[arm].rail_v])
+        return float(self._v[self._arm(arm).rail_v])
 
     # --- ground truth -------------------------------------------------------------------
 
@@ -276,7 +285,7 @@ class Plant:
 
     def true_joint_positions(self, arm: int) -> Vector:
         """The true joint angles, rad (no encoder offset)."""
-        return self._q[self.cell.arms[arm].q_slice].copy()
+        return self._q[self._arm(arm).q_slice].copy()
 
     @property
     def contact_bodies(self) -> tuple[Corner | Bar, ...]:
@@ -286,7 +295,7 @@ class Plant:
 
     def tool_pose(self, arm: int) -> Matrix:
         """True pose of arm ``arm``'s tool frame in {S}, 4x4."""
-        layout = self.cell.arms[arm]
+        layout = self._arm(arm)
         pin.forwardKinematics(self._model, self._data, self._q)
         out: Matrix = (self._data.oMi[layout.tool_joint] * layout.tool_placement).homogeneous
         return out
@@ -295,13 +304,14 @@ class Plant:
         """Wrench of the object on hand ``arm`` (what a wrist F/T sensor would add to the hand's
         own load), in the tool frame: force N, moment N·m about the tool origin; zeros while
         the hand is open. From the last substep's grasp constraint."""
+        self._arm(arm)
         frame = self.grasps.hand_frame(arm) if self.grasps.engaged(arm) else None
         if frame is None:
             return np.zeros(6)
         pin.forwardKinematics(self._model, self._data, self._q)
         local = self.grasps.hand_wrench_local(arm)
         # the constraint frame on the object and the tool frame coincide up to the drift
-        tool = self._data.oMi[self.cell.arms[arm].tool_joint] * self.cell.arms[arm].tool_placement
+        tool = self._data.oMi[self._arm(arm).tool_joint] * self._arm(arm).tool_placement
         rel = tool.actInv(frame).rotation
         return -np.concatenate([rel @ local[:3], rel @ local[3:]])
 

@@ -152,6 +152,14 @@ def test_sync_follows_the_clock_in_whole_substeps(ideal: Callable[..., PlantConf
     assert plant.time == pytest.approx(0.0015)
 
 
+def test_a_bad_arm_index_is_a_config_error(ideal: Callable[..., PlantConfig]) -> None:
+    plant = wam_cell(ideal())
+    for call in (lambda: plant.grasp(2), lambda: plant.joint_positions(-1),
+                 lambda: plant.set_rail_force(7, 1.0), lambda: plant.tool_wrench(3)):
+        with pytest.raises(ConfigError, match="arm"):
+            call()
+
+
 def test_step_must_be_whole_substeps(ideal: Callable[..., PlantConfig]) -> None:
     plant: Plant = wam_cell(ideal())
     with pytest.raises(ConfigError):
