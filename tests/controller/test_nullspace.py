@@ -54,13 +54,13 @@ def test_redundancy_torques_drive_the_secondary_variables(
     j = wam.jacobian(q)
     x_tool = wam.fk(q)[:3, 3]
     gains = NullspaceGains(k_offset=100.0, offset_des=x_tool[0] + 0.1, k_joint=0.0)
-    tau = redundancy_torque(j, x_tool, q, gains)
+    tau = redundancy_torque(j, j[0], x_tool[0], q, gains)
     assert tau[0] == 0.0  # (2.47): the rail column cancels
     assert np.allclose(tau[1:], j[0] * 100.0 * 0.1)
     q2 = q + 1e-4 * tau[1:]
     assert wam.fk(q2)[0, 3] > x_tool[0]
     gains = NullspaceGains(k_offset=0.0, k_joint=2.0, joint_des=q[4] - 0.2)
-    tau = redundancy_torque(j, x_tool, q, gains)
+    tau = redundancy_torque(j, j[0], x_tool[0], q, gains)
     assert np.allclose(tau, np.r_[np.zeros(5), -0.4, 0.0, 0.0])  # (2.48): entry 6 of [d, q]
 
 
@@ -82,3 +82,19 @@ def test_bad_nullspace_config_raises() -> None:
         NullspaceGains(k_joint=-1.0)
     with pytest.raises(ConfigError):
         JointLimitSprings.wam(stiffness=[1.0] * 6)
+
+
+def test_manipulability_objective_increases_manipulability(
+    wam: WamModel, random_q: Callable[[], np.ndarray]
+) -> None:
+    """Chapter 5's option: the projected gradient P ∇w is an ascent direction of w."""
+    from controller.manipulability import manipulability
+
+    q = random_q()
+    j = wam.jacobian(q)
+    gains = NullspaceGains(k_offset=0.0, k_joint=0.0, k_manip=1.0)
+    tau = project(j, redundancy_torque(j, j[0], 0.0, q, gains)[1:])  # the arm's own nullspace
+    assert np.linalg.norm(tau) > 0
+    w0 = manipulability(j)
+    w1 = manipulability(wam.jacobian(q + 1e-3 * tau / np.linalg.norm(tau)))
+    assert w1 > w0
