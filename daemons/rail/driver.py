@@ -27,6 +27,7 @@ import contextlib
 import logging
 import math
 from collections.abc import Awaitable, Callable, Sequence
+from typing import TYPE_CHECKING
 
 from daemons.rail.config import RailConfig
 from wamcell.clock import Clock, RealClock
@@ -280,3 +281,10 @@ class RailDriver:
             raise ControlError(f"{self.config.name}: rail target {target_m} m is not finite")
         cpm = self.config.counts_per_m
         return await self.cycle(round(target_m * cpm)) / cpm
+
+
+if TYPE_CHECKING:  # the driver is the arm daemon's Rail port (checked by mypy, no import at run time)
+    from daemons.arm.ports import Rail
+
+    def _rail_port(driver: RailDriver) -> Rail:
+        return driver
