@@ -7,6 +7,10 @@ and prints the round trip -- write of the line to the parsed position -- as p50 
 in µs, and how many cycles missed their 2 ms slot. Run from the repository root::
 
     PYTHONPATH=$PWD python benchmarks/rail_rtt.py [--seconds 10] [--runs 3] [--period 0.002]
+                                                  [--in-process]
+
+``--in-process`` serves the emulator from this process's own event loop instead (the same
+TCP path without the second process: shows what the wake-up of another process costs).
 """
 
 from __future__ import annotations
@@ -62,24 +66,44 @@ async def one_run(url: str, seconds: float, period: float) -> tuple[list[float],
     return rtts, late
 
 
+async def report(url: str, args: argparse.Namespace) -> None:
+    p50s, p99s = [], []
+    for run in range(args.runs):
+        rtts, late = await one_run(url, args.seconds, args.period)
+        p50, p99 = percentile(rtts, 0.5), percentile(rtts, 0.99)
+        p50s.append(p50)
+        p99s.append(p99)
+        print(f"run {run + 1}: {len(rtts)} cycles at {1 / args.period:.0f} Hz: PA->TPX round trip "
+              f"p50 {p50:.0f} us, p99 {p99:.0f} us, max {max(rtts):.0f} us; {late} late releases")
+    print(f"median of {args.runs} runs: p50 {statistics.median(p50s):.0f} us, "
+          f"p99 {statistics.median(p99s):.0f} us")
+
+
 async def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--runs", type=int, default=3)
     p.add_argument("--period", type=float, default=0.002)
+    p.add_argument("--in-process", action="store_true")
     args = p.parse_args(argv)
+    if args.in_process:
+        from emulators.galil1816.device import Galil1816
+        from emulators.galil1816.transport import TcpServer
+
+        device = Galil1816(RealClock(spin_s=0.0))
+        servo = asyncio.create_task(device.run())
+        server = TcpServer(device)
+        await server.start()
+        try:
+            await report(server.url, args)
+        finally:
+            await server.aclose()
+            servo.cancel()
+            await asyncio.gather(servo, return_exceptions=True)
+        return 0
     proc, url = await start_emulator()
     try:
-        p50s, p99s = [], []
-        for run in range(args.runs):
-            rtts, late = await one_run(url, args.seconds, args.period)
-            p50, p99 = percentile(rtts, 0.5), percentile(rtts, 0.99)
-            p50s.append(p50)
-            p99s.append(p99)
-            print(f"run {run + 1}: {len(rtts)} cycles at {1 / args.period:.0f} Hz: PA->TPX round trip "
-                  f"p50 {p50:.0f} us, p99 {p99:.0f} us, max {max(rtts):.0f} us; {late} late releases")
-        print(f"median of {args.runs} runs: p50 {statistics.median(p50s):.0f} us, "
-              f"p99 {statistics.median(p99s):.0f} us")
+        await report(url, args)
     finally:
         proc.terminate()
         await proc.wait()
