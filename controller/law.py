@@ -10,11 +10,13 @@ arm and control cycle.
   the grasp and W⁺, the object;
 * ``peer``: the other arm's own-chain object estimate from the ring (None: own chain only).
 
-Steps (thesis 2.3): FK and Jacobian (3.1)/(2.30), the object pose from this chain (2.19) and
-optionally the consensus with the peer's, errors (2.22)-(2.26), the stiffness force (2.27) or
-the constant law, the object force (2.9) in the sign convention of ``controller`` (restoring),
-the split W⁺ (2.14)-(2.16) with the frame bookkeeping of 2.3.7 (station → object axes for W⁺,
-object → base axes for the Jacobian), the Jacobian with the rail column (2.31), inverse dynamics
+Steps (thesis 2.3): FK and Jacobian (3.1)/(2.30) with the rail column (2.31), the object pose
+from this chain (2.19) and optionally the consensus with the peer's, errors (2.22)-(2.26), the
+stiffness force (2.27) or the constant law, the object force (2.9) in the sign convention of
+``controller`` (restoring), the split W⁺ (2.14)-(2.16) with the frame bookkeeping of 2.3.7
+(station → object axes for W⁺, whose grasp vectors are object-frame; object → station axes for
+the Jacobian, which ``CellArm``'s station-rooted model gives in station axes — equivalent to the
+thesis's base- or tool-frame Jacobian with the wrench rotated to match), inverse dynamics
 (2.33), nullspace (2.45)-(2.50), joint-limit and rail-boundary springs (C.2), optional friction
 compensation (5.1), and the rail force → position (3.5).
 
@@ -67,9 +69,12 @@ class ArmState:
     rail_ref: float | None = None
 
     def __post_init__(self) -> None:
-        if np.shape(self.q) != (_DOF,) or np.shape(self.qd) != (_DOF,):
-            raise ControlError(f"arm state needs q and qd of shape (7,), got "
-                               f"{np.shape(self.q)} and {np.shape(self.qd)}")
+        q = np.asarray(self.q, dtype=np.float64)
+        qd = np.asarray(self.qd, dtype=np.float64)
+        if q.shape != (_DOF,) or qd.shape != (_DOF,):
+            raise ControlError(f"arm state needs q and qd of shape (7,), got {q.shape} and {qd.shape}")
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "qd", qd)
 
 
 def _vec6(name: str, v: npt.ArrayLike) -> Vector:
@@ -87,8 +92,8 @@ class Gains:
 
     stiffness: :class:`~controller.stiffness.TimeVaryingStiffness` or ``ConstantStiffness``.
     kv: damping K_v per axis, N·s/m and N·m·s/rad (6,).
-    md: desired inertia M_d (6, 6); None means M_0 (the thesis's choice), which removes F_ext
-        from the law. With another M_d the unmeasured F_ext is taken as zero.
+    md: desired inertia M_d (6, 6), station axes; None means M_0 (the thesis's choice), which
+        removes F_ext from the law. With another M_d the unmeasured F_ext is taken as zero.
     model_object: include M_0 Ẍ_des and B_0 (Table 4.2 ran with and without them).
     nullspace, joint_limits, rail_limits: see their classes. rail_stiffness: K_RTU of (3.5), N/m.
     friction: compensation model (5.1) added to the joint torques, or None.
