@@ -23,7 +23,7 @@ import numpy as np
 
 from controller import frames, presets
 from controller.grasp import Grasp
-from controller.kalman import KalmanParams, initial_state, kalman_step, quantise
+from controller.kalman import KalmanParams, from_counts, initial_state, kalman_step
 from controller.law import ArmState, CellArm, Gains, compute, estimate_object
 from controller.model import wam7
 from controller.nullspace import NullspaceGains
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     t_s = np.arange(n) * DT
     wave = 0.05 * np.sin(2 * np.pi * 0.2 * t_s)[:, None] * np.linspace(1.0, 0.3, 8)[None, :]
     truth = np.r_[D0, Q0][None, :] + wave
-    counts = quantise(truth, kalman.quantum)  # what the pucks and the Galil report
+    counts = np.round(truth / kalman.quantum)  # what the pucks and the Galil report
     full = np.empty(n)
     kf = np.empty(n)
     gc.collect()
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     clock = time.perf_counter_ns
     for k in range(n):
         t0 = clock()
-        state = kalman_step(kalman, state, counts[k])
+        state = kalman_step(kalman, state, from_counts(kalman, counts[k]))
         t1 = clock()
         arm_state = ArmState(state.pos[1:], state.vel[1:], float(state.pos[0]),
                              float(state.vel[0]))

@@ -52,6 +52,8 @@ def rotation_error(r_des: npt.ArrayLike, r_act: npt.ArrayLike) -> Vector:
     ``∂ = ½ (n_a × n_d + o_a × o_d + a_a × a_d)``, the vector part of the skew-symmetric half of
     ``R_Δ = R_des R_actᵀ`` (2.23): for a rotation by θ about a unit axis u taking the actual
     orientation to the desired one it is ``sin(θ) u`` — the rotation vector for small errors.
+    (B.1) misprints the third rows of both matrices (o_y, a_y for o_z, a_z); the derivation
+    (B.4)-(B.8) is right.
     """
     d = (np.asarray(r_des, dtype=np.float64) @ np.asarray(r_act, dtype=np.float64).T).ravel().tolist()
     return np.array([0.5 * (d[7] - d[5]), 0.5 * (d[2] - d[6]), 0.5 * (d[3] - d[1])])

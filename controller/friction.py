@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from controller.model import WamModel
 from wamcell.errors import ConfigError
 
 Vector = npt.NDArray[np.float64]
@@ -89,3 +90,25 @@ def identify_friction(qd: npt.ArrayLike, tau_measured: npt.ArrayLike, tau_model:
 def constant_velocity_mask(qdd: npt.ArrayLike, max_accel: float = 0.05) -> npt.NDArray[np.bool_]:
     """Which samples are at (near) constant velocity, per joint: |q̈| <= max_accel, (N, n)."""
     return np.asarray(np.abs(np.asarray(qdd, dtype=np.float64)) <= max_accel)
+
+
+def identify_from_runs(wam: WamModel, t: npt.ArrayLike, q: npt.ArrayLike, qd: npt.ArrayLike,
+                       tau: npt.ArrayLike, *, max_accel: float = 0.05, min_speed: float = 0.05,
+                       v_smooth: float = 0.02) -> FrictionModel:
+    """The whole chapter-5 procedure on logged runs of the arm.
+
+    t: sample times, s (N,); q, qd: joint angles and velocities (N, 7); tau: the torques the
+    joints applied (N, 7). The rigid-body model's torques ``RNE(q, q̇, 0)`` are subtracted, the
+    samples where a joint is not at constant velocity (|q̈| from differencing q̇ above
+    ``max_accel``) are dropped, and (5.1) is fitted per joint.
+    """
+    tt = np.asarray(t, dtype=np.float64)
+    qa, qda = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
+    if tt.ndim != 1 or qa.shape != (tt.shape[0], wam.nq) or qda.shape != qa.shape \
+            or tt.shape[0] < 3 or np.any(np.diff(tt) <= 0):
+        raise ConfigError("runs need increasing times (N,) and q, qd of shape (N, 7)",
+                          key="friction.runs", value=(tt.shape, qa.shape, qda.shape))
+    model = np.array([wam.rnea(qi, qdi, np.zeros(wam.nq)) for qi, qdi in zip(qa, qda, strict=True)])
+    qdd = np.gradient(qda, tt, axis=0)
+    return identify_friction(qda, tau, model, min_speed=min_speed, v_smooth=v_smooth,
+                             mask=constant_velocity_mask(qdd, max_accel))

@@ -153,6 +153,11 @@ def kalman_step(params: KalmanParams, state: KalmanState, z: Vector) -> KalmanSt
                        state.step + 1)
 
 
+def from_counts(params: KalmanParams, counts: npt.ArrayLike) -> Vector:
+    """Encoder counts (per channel) to the positions the filter takes, counts × quantum."""
+    return np.asarray(np.asarray(counts, dtype=np.float64) * params.quantum)
+
+
 def quantise(x: npt.ArrayLike, quantum: npt.ArrayLike) -> Vector:
     """What an encoder reports: x rounded to whole counts, in position units."""
     q = np.asarray(quantum, dtype=np.float64)

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.friction import FrictionModel, constant_velocity_mask, identify_friction
+from controller.friction import (
+    FrictionModel,
+    constant_velocity_mask,
+    identify_friction,
+    identify_from_runs,
+)
+from controller.model import WamModel
 from wamcell.errors import ConfigError
 
 
@@ -41,3 +47,25 @@ def test_identification_masks_and_validates() -> None:
         identify_friction(qd, tau, np.zeros((4, 1)))
     with pytest.raises(ConfigError):
         identify_friction(qd, tau, np.zeros_like(tau), mask=np.ones((2, 2)))
+
+
+def test_identification_from_logged_constant_velocity_runs(wam: WamModel) -> None:
+    """Chapter 5: move the joints at several constant speeds, subtract the model, fit (5.1)."""
+    fc, fv = np.linspace(0.4, 1.6, 7), np.linspace(0.05, 0.5, 7)
+    truth = FrictionModel(fc, fv, v_smooth=0.0)
+    t_parts, q_parts, qd_parts = [], [], []
+    start, q = 0.0, np.zeros(7)
+    for speed in (0.3, -0.3, 0.6, -0.6):
+        t = start + np.arange(0, 1.0, 0.01)
+        qd = np.full((t.size, 7), speed)
+        t_parts.append(t)
+        q_parts.append(q + (t - start)[:, None] * speed)
+        qd_parts.append(qd)
+        start, q = t[-1] + 0.5, q_parts[-1][-1]  # the change of speed happens between runs
+    t, q, qd = np.concatenate(t_parts), np.concatenate(q_parts), np.concatenate(qd_parts)
+    tau = np.array([wam.rnea(a, b, np.zeros(7)) for a, b in zip(q, qd, strict=True)]) + truth.torque(qd)
+    model = identify_from_runs(wam, t, q, qd, tau)
+    assert np.allclose(model.coulomb, fc, atol=1e-6)
+    assert np.allclose(model.viscous, fv, atol=1e-6)
+    with pytest.raises(ConfigError):
+        identify_from_runs(wam, t[::-1], q, qd, tau)

@@ -10,6 +10,7 @@ from controller.kalman import (
     KalmanParams,
     KalmanState,
     covariance,
+    from_counts,
     initial_state,
     kalman_step,
     quantise,
@@ -30,6 +31,11 @@ def trajectory(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def test_measurement_variance_is_uniform_quantisation() -> None:
     p = KalmanParams(DT, np.full(3, MOTOR_QUANTUM), np.full(3, 1e3))
     assert np.allclose(p.r, MOTOR_QUANTUM**2 / 12)
+
+
+def test_counts_become_positions() -> None:
+    params = KalmanParams(DT, np.array([MOTOR_QUANTUM, 1 / 167954]), np.ones(2))
+    assert np.allclose(from_counts(params, [4096, 167954]), [2 * np.pi, 1.0])
 
 
 def test_fast_path_equals_filterpy() -> None:
