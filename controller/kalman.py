@@ -14,10 +14,10 @@ Q_d above, used here).
 Channels are independent, so this is one filter per joint (or per motor: the motor angles have
 the uniform quantum 2π/4096 and θ_J = D θ_M (A.4) is linear, so filtering motors and mapping the
 estimates through D is equally valid). Two implementations: :class:`FilterpyReference` runs one
-``filterpy.kalman.KalmanFilter`` per channel (predict + update ≈ 40 µs per channel and cycle,
-too slow for 8 channels in a 2 ms cycle); :func:`kalman_step` is the lean vectorised path the
-loop uses, with the covariance recursion precomputed (it does not depend on the data). The
-tests hold the two equal step by step.
+``filterpy.kalman.KalmanFilter`` per channel (predict + update ≈ 20 µs per channel and cycle,
+≈ 160 µs for 8 channels, measured here); :func:`kalman_step` is the lean vectorised path the
+loop uses (≈ 3 µs for 8), with the covariance recursion precomputed (it does not depend on
+the data). The tests hold the two equal step by step.
 """
 
 from __future__ import annotations
