@@ -24,6 +24,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -43,8 +44,8 @@ TRIGGER_LEAD_CYCLES = 10
 
 
 class Estimator:
-    """Positions → (q, q̇) for the 8 axes; the default differentiates (replaced by the Kalman
-    filter of B.2 where the controller provides it)."""
+    """Positions → (q, q̇) for the 8 axes by differences (tests); the daemon proper uses the
+    Kalman filter of B.2 (``daemons.arm.estimator``)."""
 
     def __init__(self) -> None:
         self._last: tuple[float, Vector] | None = None
@@ -56,6 +57,10 @@ class Estimator:
             qd = (q - self._last[1]) / (t - self._last[0])
         self._last = (t, q.copy())
         return q, qd
+
+
+class Estimating(Protocol):
+    def update(self, t: float, q: Vector) -> tuple[Vector, Vector]: ...
 
 
 @dataclass(frozen=True)
@@ -72,7 +77,7 @@ class ArmDaemon:
     """One arm's controller; build it with its parts, then ``await run()``."""
 
     def __init__(self, scenario: Scenario, side: str, *, clock: Clock, pucks: Pucks, rail: Rail,
-                 ring: Ring, law: Law, leader: bool, estimator: Estimator | None = None,
+                 ring: Ring, law: Law, leader: bool, estimator: Estimating | None = None,
                  telemetry: TelemetryWriter | None = None, notifier: Notifier | None = None,
                  log: logging.Logger | None = None) -> None:
         self.scenario, self.side, self.clock = scenario, side, clock
@@ -84,7 +89,7 @@ class ArmDaemon:
         self.log = log or logging.getLogger(f"wamcell.arm.{side}")
         self.gains: Gains = scenario.gains
         self.loop = PeriodicLoop(clock, scenario.period_s)
-        self.status = task.start(0.0)
+        self.status = task.TaskStatus(State.STARTUP, 0.0, "start-up")
         self._stop = False
         self._reload: Callable[[], Gains] | None = None
         self._trigger_at: float | None = None
@@ -122,12 +127,15 @@ class ArmDaemon:
     # -- the run
     async def run(self) -> Result:
         try:
-            self.notifier.status("start-up: pucks")
-            self._set_state(State.STARTUP, "start-up")
-            await self.pucks.start()
+            # The rail first (A.3: "the RTU must be homed and moved into its initial position"
+            # before the controller begins): once the pucks are ACTIVE the safety puck wants
+            # position traffic every cycle, which a homing wait would starve.
             self._set_state(State.RAIL_HOMING, "rail homing and move to start")
             self.notifier.status("start-up: rail homing")
             await self.rail.start()
+            self.notifier.status("start-up: pucks")
+            self._set_state(State.STARTUP, "start-up")
+            await self.pucks.start()
         except WamcellError as e:
             return await self._fault(f"start-up failed: {e}")
         self.notifier.ready(f"{self.side}: running")
@@ -142,6 +150,9 @@ class ArmDaemon:
                 await self._cycle(tick)
             except WamcellError as e:
                 return await self._fault(str(e))
+            except Exception as e:  # a bug must still take the arm safe, and say why
+                self.log.exception("%s: unexpected error in the control cycle", self.side)
+                return await self._fault(f"internal error: {type(e).__name__}: {e}")
             self.notifier.watchdog(tick.wake)
         return await self._finish()
 
