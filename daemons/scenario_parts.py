@@ -339,6 +339,22 @@ def read_timeline(t: Table) -> Timeline:
 
 
 @dataclass(frozen=True)
+class Control:
+    """Options of the law: ``consensus`` -- act on the weighted mean of both arms' object
+    estimates (weight ``consensus_weight`` on the peer's; the thesis's chapter 5 asks for a
+    consensus, its experiments used each arm's own chain, Figure 4.11)."""
+
+    consensus: bool
+    consensus_weight: float
+
+
+def read_control(t: Table) -> Control:
+    t.check_keys(("consensus", "consensus_weight"))
+    return Control(consensus=t.boolean("consensus", False),
+                   consensus_weight=t.number("consensus_weight", 0.5, lo=0.0, hi=1.0))
+
+
+@dataclass(frozen=True)
 class Nullspace:
     """Redundancy control (2.45)-(2.50): gains for Φ1 (tool-to-rail distance along {S}x, N/m)
     and Φ2 (the fifth WAM joint, N·m/rad); the thesis gives no values, these are chosen."""
@@ -376,7 +392,8 @@ def read_planar(t: Table) -> Planar:
 class Checks:
     """The thesis's claims this scenario is checked against (see ``daemons.report``)."""
 
-    completes: bool                     #: the task must finish
+    completes: bool                     #: the task must finish ...
+    final_tolerance_m: float            #: ... with the object within this of its goal, m
     stiffness_within_f_max: bool        #: |stiffness force| <= Fmax on every axis (2.27)
     max_tracking_error_m: float | None  #: translational tracking error bound, m (4.1.1: 2 mm)
     harder_than: str | None             #: this run presses the environment harder than that one
@@ -384,10 +401,11 @@ class Checks:
 
 
 def read_checks(t: Table) -> Checks:
-    t.check_keys(("completes", "stiffness_within_f_max", "max_tracking_error_m", "harder_than",
-                  "contact_ratio_min"))
+    t.check_keys(("completes", "final_tolerance_m", "stiffness_within_f_max", "max_tracking_error_m",
+                  "harder_than", "contact_ratio_min"))
     return Checks(
         completes=t.boolean("completes", True),
+        final_tolerance_m=t.number("final_tolerance_m", 0.1, lo=0.0, lo_open=True, unit="m"),
         stiffness_within_f_max=t.boolean("stiffness_within_f_max", False),
         max_tracking_error_m=(t.number("max_tracking_error_m", lo=0.0, lo_open=True, unit="m")
                               if t.has("max_tracking_error_m") else None),
