@@ -97,3 +97,11 @@ def test_duplicate_names_are_refused() -> None:
 def test_completion(before: str, expected: list[str]) -> None:
     session, _ = make()
     assert complete(session.table, before, session.words) == expected
+
+
+async def test_choice_params_are_checked_case_insensitively() -> None:
+    session, rec = make()
+    await session.table.execute("pick GREY")
+    with pytest.raises(CommandError, match="COLOR is one of red, green, grey; got 'blue'"):
+        await session.table.execute("pick blue")
+    assert rec.text("out") == ["GREY"]

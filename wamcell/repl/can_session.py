@@ -82,6 +82,10 @@ class CanSession:
         await self.monitor.aclose()
         await self.link.aclose()
 
+    def forget(self) -> None:
+        """Drop what was read from the nodes (after an E-stop their firmware changes)."""
+        self.known.clear()
+
     def words(self, kind: str, typed: Sequence[str]) -> Iterable[str]:
         return can_words(self, kind, typed)
 
@@ -149,35 +153,41 @@ class CanSession:
             group = {"P": Group.MOTOR_POSITION, "JP": Group.SECONDARY_POSITION}.get(prop.name, Group.OTHER)
         return {puck.from_puck(n, group) for n in nodes}
 
-    async def _read_info(self, node: int) -> NodeInfo:
+    async def _read(self, node: int, prop_id: int) -> int:
+        """One fixed-id property (ROLE, STAT, VERS) of ``node``."""
+        frame = puck.make_get(node, prop_id)
+        replies = await self.monitor.request([frame], reply_to(node, prop_id), 1, self.options.timeout)
+        if not replies:
+            raise LinkTimeout(f"{node_name(node)} did not answer GET {UNKNOWN.name_of(prop_id)} within "
+                              f"{self.options.timeout * 1000:.0f} ms")
+        return puck.parse_reply(replies[0].frame).value
+
+    async def _read_info(self, node: int, stat: int | None = None) -> NodeInfo:
         """ROLE, STAT and VERS of ``node`` (fixed ids), cached."""
-        values: dict[int, int] = {}
-        for prop_id in (ROLE, STAT, VERS):
-            frame = puck.make_get(node, prop_id)
-            replies = await self.monitor.request([frame], reply_to(node, prop_id), 1, self.options.timeout)
-            if not replies:
-                name = UNKNOWN.name_of(prop_id)
-                raise LinkTimeout(f"{node_name(node)} did not answer GET {name} within "
-                                  f"{self.options.timeout * 1000:.0f} ms")
-            values[prop_id] = puck.parse_reply(replies[0].frame).value
-        info = NodeInfo(values[ROLE], values[STAT], values[VERS])
+        role = await self._read(node, ROLE)
+        stat = await self._read(node, STAT) if stat is None else stat
+        info = NodeInfo(role, stat, await self._read(node, VERS))
         self.known[node] = info
         return info
 
     async def _resolve(self, target: Target, name: str) -> tuple[PropertyTable, Property]:
-        """The table and property ``name`` for ``target``, reading the node's firmware first."""
-        fixed = {"VERS", "ROLE", "STAT"}
-        if not target.group and name.upper() not in fixed and not self._complete(target.number):
-            info = await self._read_info(target.number)
-            self.out.line(f"({node_name(target.number)}: {info.table().label}; "
-                          f"ROLE {value_text(info.table(), 'ROLE', info.role or 0)}, "
-                          f"STAT {value_text(info.table(), 'STAT', info.stat or 0)}, VERS {info.vers})")
+        """The table and property ``name`` for ``target``.
+
+        For a node, STAT is read first on every request (a puck may have dropped to monitor
+        firmware after an E-stop since we last looked); when it changed, or the node is new,
+        ROLE and VERS are read again and the table they select is announced.
+        """
+        if not target.group and name.upper() not in ("VERS", "ROLE", "STAT"):
+            node = target.number
+            stat = await self._read(node, STAT)
+            cached = self.known.get(node)
+            if cached is None or not cached.complete or cached.stat != stat:
+                info = await self._read_info(node, stat)
+                t = info.table()
+                self.out.line(f"({node_name(node)}: {t.label}; ROLE {value_text(t, 'ROLE', info.role or 0)}, "
+                              f"STAT {value_text(t, 'STAT', stat)}, VERS {info.vers})")
         table = table_for(target, self.known, name)
         return table, table.prop(name)
-
-    def _complete(self, node: int) -> bool:
-        info = self.known.get(node)
-        return info is not None and info.complete
 
     # --- commands --------------------------------------------------------------------------
 
@@ -279,13 +289,14 @@ class CanSession:
         found = sorted({split_id(r.frame.can_id).sender for r in replies})
         self.known.clear()
         self.present = set(found)
+        stats = {split_id(r.frame.can_id).sender: puck.parse_reply(r.frame).value for r in replies}
         for node in found:
-            await self._read_info(node)
-        self.out.line(f"{'node':<8}{'ROLE':<22}{'STAT':<11}{'VERS':>5}  table")
+            await self._read_info(node, stats[node])
+        self.out.line(f"{'node':<8}{'ROLE':<27}{'STAT':<11}{'VERS':>5}  table")
         for node in found:
             info = self.known[node]
             t = info.table()
-            self.out.line(f"{node_name(node):<8}{value_text(t, 'ROLE', info.role or 0):<22}"
+            self.out.line(f"{node_name(node):<8}{value_text(t, 'ROLE', info.role or 0):<27}"
                           f"{value_text(t, 'STAT', info.stat or 0):<11}{info.vers:>5}  {t.label}")
         self.out.line(f"{len(found)} node(s) in {(time.perf_counter() - start) * 1000:.1f} ms")
 

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from wamcell.errors import ProtocolError
 from wamcell.repl.can_nodes import ALIASES, GROUP_MEMBERS, parse_node, table_for
+from wamcell.repl.puck_control import FAULT_KINDS
 
 if TYPE_CHECKING:
     from wamcell.repl.can_session import CanSession
@@ -24,6 +25,8 @@ def can_words(session: CanSession, kind: str, typed: Sequence[str]) -> Iterable[
         return _props(session, typed[1])
     if kind == "value" and len(typed) >= 3:
         return _values(session, typed[1], typed[2])
+    if kind == "fault":
+        return FAULT_KINDS
     if kind == "sniffarg" and len(typed) >= 2:
         what = typed[1].lower()
         if what == "node":

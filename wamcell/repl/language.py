@@ -68,11 +68,17 @@ class Command:
         return " ".join([self.name, *(p.usage() for p in self.params)])
 
     def check_arity(self, args: Sequence[str]) -> None:
-        """Raise :class:`CommandError` with the usage line unless ``args`` fit the params."""
+        """Raise :class:`CommandError` with the usage line unless ``args`` fit the params
+        (their number, and the words of ``choices`` parameters, case-insensitively)."""
         required = sum(1 for p in self.params if not p.optional)
         unbounded = bool(self.params) and self.params[-1].repeat
         if len(args) < required or (not unbounded and len(args) > len(self.params)):
             raise CommandError(f"{self.name}: expected {self.usage()!r}, got {len(args)} argument(s)")
+        for i, arg in enumerate(args):
+            param = self.param_at(i)
+            if param is not None and param.choices and arg.lower() not in param.choices:
+                words = ", ".join(param.choices)
+                raise CommandError(f"{self.name}: {param.name} is one of {words}; got {arg!r}")
 
     def param_at(self, index: int) -> Param | None:
         """The parameter that the ``index``-th argument (0-based) fills, if any."""
