@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import asyncio
 import re
+import signal
+import sys
 from pathlib import Path
 
 import pytest
@@ -55,3 +58,42 @@ async def test_emulate_galil_starts_and_stops_its_own(tmp_path: Path) -> None:
     assert res.rc == 0, res.err
     assert re.match(r"TPA\s+0\s+tell position", res.answers()[1])
     assert any(line.startswith("faults") for line in res.answers())
+
+
+async def test_sigterm_stops_the_emulated_child_too(tmp_path: Path) -> None:
+    # SIGTERM while a script runs must still stop the emulator child (it has its own session)
+    script = tmp_path / "wait.txt"
+    script.write_text("echo started\nsleep 60000\n")
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "wamcell", "repl", "--emulate", "galil", "--script", str(script),
+        stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE)
+    assert proc.stdout is not None
+    while (await asyncio.wait_for(proc.stdout.readline(), 30)).decode().strip() != "started":
+        pass
+    children = children_of(proc.pid)
+    assert children, "the emulator child is running"
+    proc.send_signal(signal.SIGTERM)
+    assert await asyncio.wait_for(proc.wait(), 30) == 128 + signal.SIGTERM
+    assert [pid for pid in children if running(pid)] == []
+
+
+def _stat(pid: int) -> list[str]:
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+
+
+def children_of(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").glob("[0-9]*"):
+        try:
+            if int(_stat(int(entry.name))[1]) == pid:
+                out.append(int(entry.name))
+        except OSError:
+            continue
+    return out
+
+
+def running(pid: int) -> bool:
+    try:
+        return _stat(pid)[0] != "Z"
+    except OSError:
+        return False

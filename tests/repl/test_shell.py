@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import asyncio
 
+import pytest
+
 from wamcell.repl.console import run_script
 from wamcell.repl.shell import Shell
 
@@ -85,3 +87,12 @@ async def test_script_all_good_is_zero_and_quit_stops_it() -> None:
     shell, rec = make()
     assert await run_script(shell, ["say a", "quit", "say b"], "t") == 0
     assert rec.text("out") == ["> say a", "a", "> quit"]
+
+
+async def test_cancelling_the_session_is_not_swallowed_as_an_interrupt() -> None:
+    shell, _ = make()
+    task = asyncio.ensure_future(shell.run_line("hang"))
+    await fake(shell).hanging.wait()
+    task.cancel()
+    with pytest.raises(asyncio.CancelledError):
+        await task

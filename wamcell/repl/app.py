@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import os
+import signal
 import sys
 from collections.abc import AsyncIterator
 from contextlib import AsyncExitStack, asynccontextmanager
@@ -109,12 +110,34 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wamcell repl: {exc}", file=sys.stderr)
         return 2
     try:
-        return asyncio.run(run(args))
+        return asyncio.run(_until_signalled(args))
     except (ConfigError, LinkError) as exc:
         print(f"wamcell repl: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+async def _until_signalled(args: Args) -> int:
+    """:func:`run`, cancelled by SIGTERM or SIGHUP (a closed terminal) so that everything is
+    closed on the way out -- above all a child emulator, which lives in its own session."""
+    task = asyncio.current_task()
+    assert task is not None
+    loop = asyncio.get_running_loop()
+    caught: list[int] = []
+
+    def stop(sig: signal.Signals) -> None:
+        caught.append(sig)
+        task.cancel()
+
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        loop.add_signal_handler(sig, stop, sig)
+    try:
+        return await run(args)
+    except asyncio.CancelledError:
+        if caught:
+            return 128 + caught[0]
+        raise
 
 
 async def run(args: Args, out: Output | None = None) -> int:

@@ -73,6 +73,7 @@ class Shell:
     #: the link closed under the session (the console then exits with status 1)
     link_lost: bool = False
     _current: asyncio.Task[None] | None = field(default=None, repr=False)
+    _interrupting: bool = field(default=False, repr=False)
 
     def __post_init__(self) -> None:
         table = self.session.table
@@ -95,8 +96,9 @@ class Shell:
             await task
             return True
         except asyncio.CancelledError:
-            if not task.cancelled():
+            if not self._interrupting:  # the whole session is being cancelled
                 raise
+            self._interrupting = False
             self.out.error(f"{prefix}{line.strip()}: interrupted")
         except LinkClosed as exc:
             self.out.error(f"{prefix}{line.strip()}: link closed: {exc}; ending the session")
@@ -117,6 +119,7 @@ class Shell:
         """Cancel the running command (Ctrl-C while it runs); False if none runs."""
         if self._current is None or self._current.done():
             return False
+        self._interrupting = True
         self._current.cancel()
         return True
 
