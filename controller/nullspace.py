@@ -18,7 +18,7 @@ produce no tool wrench (``(Jᵀ)⁺ P τ = 0``, B.16).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -58,17 +58,19 @@ class NullspaceGains:
                               value=(self.k_offset, self.k_joint, self.k_manip), expected=">= 0")
 
 
-def redundancy_torque(j_base: Matrix, p_base_tool: Vector, q: Vector,
+def redundancy_torque(j_arm: Matrix, dx_dq: Vector, x_base: float, q: Vector,
                       gains: NullspaceGains) -> Vector:
     """τ_Φ of (2.49) for the 8 axes ``[d, q1..q7]``, before projection, (8,).
 
-    j_base: the arm's (6, 7) Jacobian in base axes; p_base_tool: tool origin in the base frame.
+    j_arm: the arm's (6, 7) Jacobian in any fixed axes (for the manipulability objective);
+    dx_dq: ∂Φ1/∂q, the first row of the arm's base-frame Jacobian (7,); x_base: Φ1 = the
+    tool's x in the base frame, m; q: joint angles (7,).
     """
     tau = np.zeros(8)
-    tau[1:] = j_base[0] * (gains.k_offset * (gains.offset_des - p_base_tool[0]))
+    tau[1:] = dx_dq * (gains.k_offset * (gains.offset_des - x_base))
     tau[1 + gains.joint_index] += gains.k_joint * (gains.joint_des - q[gains.joint_index])
     if gains.k_manip > 0:
-        tau[1:] += gains.k_manip * manipulability_gradient(j_base)
+        tau[1:] += gains.k_manip * manipulability_gradient(j_arm)
     return tau
 
 
@@ -99,6 +101,17 @@ class JointLimitSprings:
     upper: Vector
     margin: float
     stiffness: Vector
+    engage_low: Vector = field(init=False, repr=False)
+    engage_high: Vector = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        lo = np.array(self.lower, dtype=np.float64) + self.margin
+        hi = np.array(self.upper, dtype=np.float64) - self.margin
+        if lo.shape != hi.shape or np.any(lo > hi):
+            raise ConfigError("joint-limit springs overlap: margin too large for the range",
+                              key="joint_limits", value=(self.lower, self.upper, self.margin))
+        object.__setattr__(self, "engage_low", lo)
+        object.__setattr__(self, "engage_high", hi)
 
     @classmethod
     def wam(cls, stiffness: npt.ArrayLike | None = None,
@@ -116,6 +129,5 @@ class JointLimitSprings:
     def torque(self, q: Vector) -> Vector:
         """Spring torques, N·m, (7,): positive below ``lower + margin``, negative above
         ``upper - margin``, zero in between."""
-        below = np.minimum(q - (self.lower + self.margin), 0.0)
-        above = np.maximum(q - (self.upper - self.margin), 0.0)
-        return np.asarray(-self.stiffness * (below + above))
+        inside = np.minimum(np.maximum(q, self.engage_low), self.engage_high)
+        return np.asarray(self.stiffness * (inside - q))
