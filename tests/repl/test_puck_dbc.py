@@ -86,7 +86,12 @@ def test_every_host_set_and_get_decodes_like_the_codec(node: int, data: st.DataO
     table = tables()[node]
     prop = data.draw(st.sampled_from(list(table)))
     value = data.draw(st.integers(-(1 << 31), (1 << 31) - 1))
-    assert decode(puck.make_set(node, prop.id, value)) == {"Header": prop.id | 0x80, prop.name: value}
+    # libbarrett's 32-bit SET; a 16-bit firmware variable keeps the low 16 bits
+    expected = puck.wrap(value, prop.width)
+    assert decode(puck.make_set(node, prop.id, value)) == {"Header": prop.id | 0x80, prop.name: expected}
+    if prop.width == 16:
+        short = puck.make_set(node, prop.id, expected, dlc=4)
+        assert decode(short) == {"Header": prop.id | 0x80, prop.name: expected}
     assert decode(puck.make_get(node, prop.id)) == {"Header": prop.id}
 
 

@@ -9,7 +9,7 @@ What is in it (reference sections in brackets):
 
 * host -> node n (id n) and host -> group g (``0x400 | g``): multiplexed on byte 0, the
   property byte [§2.1, §2.2]; multiplexer value ``id`` is a GET (no data), ``id | 0x80`` a
-  SET with the 32-bit little-endian value in bytes 2..5, named by the property;
+  SET with the little-endian value from byte 2, named by the property and as wide as it;
 * host -> groups 1, 2 and 5 with byte 0 = ``0xAA`` (T | 0x80): the packed torques, four
   14-bit big-endian slots T1..T4 [§3.2];
 * puck n -> group 6 (``0x406 | n << 5``): property replies multiplexed on byte 0, each value
@@ -85,7 +85,9 @@ def _header(choices: dict[int, str], comment: str) -> Signal:
 
 
 def _request_signals(table: PropertyTable, torques: bool) -> tuple[Signal, ...]:
-    """Byte-0 multiplexed GET/SET signals of a host frame (32-bit SET values, as libbarrett)."""
+    """Byte-0 multiplexed GET/SET signals of a host frame. A SET value is as wide as the
+    firmware variable, which keeps the low bits of libbarrett's 32-bit SETs (so DLC 4 and
+    DLC 6 SETs of 16-bit properties both decode, as the puck reads them)."""
     heads: dict[int, str] = {}
     values: list[Signal] = []
     for p in table:
@@ -93,7 +95,7 @@ def _request_signals(table: PropertyTable, torques: bool) -> tuple[Signal, ...]:
         if torques and p.id | 0x80 == TORQUE_HEADER:
             continue
         heads[p.id | 0x80] = f"SET_{p.name}"
-        values.append(_value(table, p.name, 32, p.id | 0x80, unit=p.unit, comment=p.description))
+        values.append(_value(table, p.name, p.width, p.id | 0x80, unit=p.unit, comment=p.description))
     if torques:
         heads[TORQUE_HEADER] = "PACKED_TORQUES"
         values += [Signal(f"T{i + 1}", start, 14, little_endian=False, signed=True, mux=TORQUE_HEADER,
@@ -182,7 +184,7 @@ def messages(motor_vers: int = 175, safety_vers: int = 61) -> list[Message]:
     out += [_ft(Group.FT_FORCE, "force", 256.0, "N"), _ft(Group.FT_TORQUE, "torque", 4096.0, "N*m"),
             _ft(Group.FT_ACCEL, "accel", 1024.0, "g")]
     out += [_tactile(n) for n in (11, 12, 13, 14)]
-    mode = Signal("MODE", 16, 32, signed=True, mux=8 | 0x80, choices=_choices(motor, "MODE"))
+    mode = Signal("MODE", 16, 16, signed=True, mux=8 | 0x80, choices=_choices(motor, "MODE"))
     out.append(Message(bus_id(Node.SAFETY, 0, group=True), "SAFETY_BROADCAST", 6, "SAFETY",
                        (_header({8 | 0x80: "SET_MODE"}, "assumed SET MODE (reference §8 question 5)"), mode),
                        "safety puck -> group 0 on pendant transitions; libbarrett discards it"))
