@@ -95,7 +95,8 @@ async def test_estop_sends_pucks_to_monitor_and_the_console_follows(cell: Cell) 
 
 
 async def test_injected_drop_shows_as_a_missing_reply(cell: Cell) -> None:
-    assert await cell.run("fault drop puck=3 count=1", "get 3 STAT", "get 3 STAT", "faults", "fault clear") == 1
+    lines = ("fault drop puck=3 count=1", "get 3 STAT", "get 3 STAT", "faults", "fault clear")
+    assert await cell.run(*lines) == 1
     assert cell.rec.text("err")[0] == "t:2: get 3 STAT: no reply from puck3 within 300 ms"
     assert re.match(r"puck3\s+STAT = 0 \(RESET\)", cell.out()[1])
 
