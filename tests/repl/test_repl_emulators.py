@@ -60,6 +60,14 @@ async def test_emulate_galil_starts_and_stops_its_own(tmp_path: Path) -> None:
     assert any(line.startswith("faults") for line in res.answers())
 
 
+async def test_emulator_dropping_the_link_ends_the_session(tmp_path: Path) -> None:
+    res = await run_repl(tmp_path, ["--emulate", "galil"], "TPA\ndisconnect\nTPA\nTPA\n")
+    assert res.rc == 1
+    assert "TPA: link closed:" in res.err and "ending the session" in res.err
+    assert res.answers()[-1] == "> TPA"  # the fourth line never ran
+    assert res.err.splitlines()[-1].endswith("1 of 3 command(s) failed")
+
+
 async def test_sigterm_stops_the_emulated_child_too(tmp_path: Path) -> None:
     # SIGTERM while a script runs must still stop the emulator child (it has its own session)
     script = tmp_path / "wait.txt"
