@@ -29,6 +29,7 @@ from daemons.scenario_parts import (
     Arm,
     Bar,
     Checks,
+    Control,
     Corner,
     Environment,
     Gains,
@@ -43,6 +44,7 @@ from daemons.scenario_parts import (
     Timeline,
     read_arm,
     read_checks,
+    read_control,
     read_environment,
     read_gains,
     read_grasp,
@@ -53,11 +55,12 @@ from daemons.scenario_parts import (
     read_rail,
     read_timeline,
 )
-from daemons.tables import Table, deep_merge, read_toml
+from daemons.tables import Table
 from wamcell.errors import ConfigError
+from wamcell.scenario_file import read_scenario_tables
 
 __all__ = [
-    "AXES6", "PLANAR_AXES", "Arm", "Bar", "Checks", "Corner", "Environment", "Gains", "Grasp",
+    "AXES6", "PLANAR_AXES", "Arm", "Bar", "Checks", "Control", "Corner", "Environment", "Gains", "Grasp",
     "Nullspace", "ObjectPath", "ObjectSpec", "Planar", "Pose", "Rail", "Scenario", "Segment",
     "Timeline", "default_dir", "load", "load_named", "shipped",
 ]
@@ -69,7 +72,7 @@ MAX_PERIOD_S = 0.01
 _TOP_KEYS = (
     "extends", "name", "title", "thesis", "kind", "period_s", "gravity", "axes", "object",
     "plant_object", "grasp", "path", "gains", "rail", "arm", "environment", "timeline",
-    "nullspace", "planar", "checks",
+    "nullspace", "planar", "checks", "plant", "control",
 )
 
 
@@ -94,6 +97,7 @@ class Scenario:
     environment: Environment
     timeline: Timeline
     nullspace: Nullspace
+    control: Control
     planar: Planar | None
     checks: Checks
     source: str                 #: file it was loaded from
@@ -114,25 +118,12 @@ class Scenario:
         return math.ceil(self.duration_s / self.period_s - 1e-9)
 
 
-def _merged(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, object]:
-    path = path.resolve()
-    if path in seen:
-        chain = " -> ".join(p.name for p in (*seen, path))
-        raise ConfigError(f"{path}: extends loops ({chain})", source=str(path), key="extends")
-    data = read_toml(path)
-    parent = data.pop("extends", None)
-    if parent is None:
-        return data
-    if not isinstance(parent, str):
-        raise Table(data, str(path)).fail("extends", parent, "a file name (string)")
-    return deep_merge(_merged(path.parent / parent, (*seen, path)), data)
-
-
 def load(path: str | Path) -> Scenario:
     """Load and validate one scenario file (following ``extends``)."""
     path = Path(path)
-    top = Table(_merged(path), str(path))
+    top = Table(read_scenario_tables(path), str(path))
     top.check_keys(_TOP_KEYS)
+    # [plant] is the emulated cell's reality (seed, friction, ...): read by emulators.cell.
     kind = top.string("kind", "cell", choices=("cell", "planar"))
     axes = tuple(AXES6 if kind == "cell" else PLANAR_AXES)
     n = len(axes)
@@ -162,6 +153,7 @@ def load(path: str | Path) -> Scenario:
         environment=read_environment(top.table("environment", optional=True)),
         timeline=timeline,
         nullspace=read_nullspace(top.table("nullspace", optional=True)),
+        control=read_control(top.table("control", optional=True)),
         planar=read_planar(top.table("planar")) if kind == "planar" else None,
         checks=read_checks(top.table("checks", optional=True)),
         source=str(path),

@@ -68,11 +68,17 @@ class Command:
         return " ".join([self.name, *(p.usage() for p in self.params)])
 
     def check_arity(self, args: Sequence[str]) -> None:
-        """Raise :class:`CommandError` with the usage line unless ``args`` fit the params."""
+        """Raise :class:`CommandError` with the usage line unless ``args`` fit the params
+        (their number, and the words of ``choices`` parameters, case-insensitively)."""
         required = sum(1 for p in self.params if not p.optional)
         unbounded = bool(self.params) and self.params[-1].repeat
         if len(args) < required or (not unbounded and len(args) > len(self.params)):
             raise CommandError(f"{self.name}: expected {self.usage()!r}, got {len(args)} argument(s)")
+        for i, arg in enumerate(args):
+            param = self.param_at(i)
+            if param is not None and param.choices and arg.lower() not in param.choices:
+                words = ", ".join(param.choices)
+                raise CommandError(f"{self.name}: {param.name} is one of {words}; got {arg!r}")
 
     def param_at(self, index: int) -> Param | None:
         """The parameter that the ``index``-th argument (0-based) fills, if any."""
@@ -108,6 +114,8 @@ class CommandTable:
     fallback: Fallback | None = None
     #: one line telling what the fallback does, for ``help``
     fallback_help: str = ""
+    #: more first words to complete (the fallback's vocabulary, e.g. DMC mnemonics)
+    fallback_words: tuple[str, ...] = ()
 
     def add(self, command: Command) -> None:
         names = {command.name, *command.aliases}
@@ -129,14 +137,15 @@ class CommandTable:
         """Run one line. Raises :class:`CommandError` (or the handler's own WamcellError)."""
         if is_comment(line):
             return
-        words = split_line(line)
-        command = self.lookup(words[0])
+        first = line.split(maxsplit=1)[0]
+        command = self.lookup(first)
         if command is None:
+            # the fallback gets the text untouched: DMC has its own quoting and ' comments
             if self.fallback is not None:
                 await self.fallback(line.strip())
                 return
-            raise CommandError(f"unknown command {words[0]!r} (type 'help')")
-        args = words[1:]
+            raise CommandError(f"unknown command {first!r} (type 'help')")
+        args = split_line(line)[1:]
         command.check_arity(args)
         await command.handler(args)
 
@@ -169,7 +178,7 @@ def complete(table: CommandTable, before_cursor: str, words_for: WordSource) -> 
     typing_a_word = bool(before_cursor) and not before_cursor[-1].isspace() and bool(words)
     prefix = words.pop() if typing_a_word else ""
     if not words:
-        return _matching(table.names(), prefix)
+        return _matching([*table.names(), *table.fallback_words], prefix)
     command = table.lookup(words[0])
     if command is None:
         return []

@@ -1,0 +1,54 @@
+"""Small dense linear algebra with little per-call overhead, for the 2 ms control path.
+
+``numpy.linalg.solve`` spends ~3 µs of its ~4 µs on a 6×6 system in Python-level checks and an
+``errstate`` context; the gufunc it wraps takes under 1 µs. :func:`solve` calls that gufunc when
+this numpy has it (checked once at import on a known system) and falls back to the public
+function otherwise. A singular system yields non-finite values (numpy warns "invalid value"),
+which :func:`solve` turns into :class:`~wamcell.errors.ControlError`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+
+from wamcell.errors import ControlError
+
+Vector = npt.NDArray[np.float64]
+Matrix = npt.NDArray[np.float64]
+
+
+def _pick_solver(name: str, b: npt.NDArray[np.float64]) -> Callable[[Matrix, Vector], Vector]:
+    try:
+        from numpy.linalg import _umath_linalg  # the gufuncs behind numpy.linalg
+
+        fast: Callable[[Matrix, Vector], Vector] = getattr(_umath_linalg, name)
+        a = np.array([[4.0, 1.0], [1.0, 3.0]])
+        if np.allclose(fast(a, b), np.linalg.solve(a, b)):
+            return fast
+    except (ImportError, AttributeError, TypeError, ValueError):  # pragma: no cover - other numpy
+        pass
+    return _public_solve  # pragma: no cover - other numpy
+
+
+def _public_solve(a: Matrix, b: Vector) -> Vector:  # pragma: no cover - other numpy
+    try:
+        return np.asarray(np.linalg.solve(a, b))
+    except np.linalg.LinAlgError:
+        return np.full(np.shape(b), np.nan)
+
+
+_SOLVE_VECTOR = _pick_solver("solve1", np.array([1.0, 2.0]))
+_SOLVE_MATRIX = _pick_solver("solve", np.array([[1.0, 0.0], [2.0, 1.0]]))
+
+
+def solve(a: Matrix, b: Vector) -> Vector:
+    """x with a x = b for a square float64 matrix a and a vector or matrix b; ControlError if
+    a is singular."""
+    x = _SOLVE_VECTOR(a, b) if b.ndim == 1 else _SOLVE_MATRIX(a, b)
+    if not math.isfinite(float(x.sum())):
+        raise ControlError("singular linear system in the control law")
+    return x
