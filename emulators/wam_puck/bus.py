@@ -22,18 +22,18 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import heapq
-import math
 from collections.abc import Callable, Coroutine, Mapping
 from typing import Any
 
 import numpy as np
 
 from emulators.physics import JointPlant
+from emulators.wam_puck.arm import ArmModel
 from emulators.wam_puck.config import BusConfig, FaultConfig
 from emulators.wam_puck.faults import FaultSet
 from emulators.wam_puck.ftsensor import ForceTorqueSensor, Wrench
 from emulators.wam_puck.motor import MotorPuck
-from emulators.wam_puck.plant import InertiaPlant, Steppable
+from emulators.wam_puck.plant import InertiaPlant
 from emulators.wam_puck.puck import Puck
 from emulators.wam_puck.safety import SafetyPuck
 from emulators.wam_puck.store import hand_defaults, motor_defaults
@@ -54,22 +54,6 @@ def _wake(fut: asyncio.Future[None]) -> None:
         fut.set_result(None)
 
 
-class _Axis:
-    """Motor ``i`` of the plant, through the drive ratios (implements ``MotorAxis``)."""
-
-    def __init__(self, bus: WamBusEmulator, i: int) -> None:
-        self._bus, self._i = bus, i
-
-    def counts(self) -> float:
-        return float(self._bus.motor_counts()[self._i])
-
-    def velocity(self) -> float:
-        return float(self._bus.motor_velocities()[self._i])
-
-    def joint_angle(self) -> float:
-        return float(self._bus.plant.joint_positions()[self._i])
-
-
 class WamBusEmulator:
     """The device side of one WAM bus. Start with :meth:`run` (returns when stopped)."""
 
@@ -86,9 +70,7 @@ class WamBusEmulator:
         self.plant: JointPlant = (
             plant if plant is not None else InertiaPlant(cfg.initial_q, cfg.inertia, cfg.damping))
         self.own_plant = (plant is None) if own_plant is None else own_plant
-        if self.own_plant and not isinstance(self.plant, Steppable):
-            raise ConfigError("own_plant needs a plant with step(dt)", key="plant")
-        self._step = self.plant.step if isinstance(self.plant, Steppable) else None
+        self.arm = ArmModel(self.plant, self.transmission, own_plant=self.own_plant, dt=cfg.physics_dt_s)
         self.faults = FaultSet(cfg.seed)
         self.wire = WireModel(cfg.timing.bit_rate, stuffing=cfg.timing.stuffing,
                               latency=cfg.timing.reply_latency_s if cfg.timing.enabled else 0.0)
@@ -96,10 +78,6 @@ class WamBusEmulator:
             ("host_frames", "bad_frames", "replies", "dropped", "duplicated", "corrupted", "delayed",
              "tx_lost", "bus_off_lost", "broadcasts"), 0)
         self._t0 = clock.now()
-        self._t_phys = self._t0
-        self._cache_t = math.nan
-        self._counts = np.zeros(7)
-        self._velocities = np.zeros(7)
         self._heap: list[tuple[float, int, CanFrame]] = []
         self._seq = 0
         self._wakeup: asyncio.Future[None] | None = None
@@ -108,7 +86,6 @@ class WamBusEmulator:
         self._side_tasks: set[asyncio.Task[None]] = set()
         self._stopped = asyncio.Event()
         self._bus_off_reported = False
-        self._dirty = True
         self.devices: dict[int, Puck] = {}
         self._build(wrench)
 
@@ -119,7 +96,7 @@ class WamBusEmulator:
     def _build(self, wrench: Wrench | None) -> None:
         c = self.cfg
         self.motors = [
-            MotorPuck(n, self, motor_defaults(n), axis=_Axis(self, n - 1),
+            MotorPuck(n, self, motor_defaults(n), axis=self.arm.axis(n - 1),
                       main_vers=self._vers(n, c.motor_vers), monitor_vers=c.monitor_vers,
                       wake_time_s=c.wake_time_s, brake=c.brake,
                       keep_position_on_reset=c.keep_position_on_estop)
@@ -135,6 +112,7 @@ class WamBusEmulator:
                                   monitor_vers=c.monitor_vers, wake_time_s=c.wake_time_s)
                         for n in range(11, 15)]
         self.devices = {d.node: d for d in devices}
+        self.arm.motors = self.motors
 
     # --- BusContext ---------------------------------------------------------------------
     def now(self) -> float:
@@ -157,69 +135,24 @@ class WamBusEmulator:
     def fault(self, kind: str, node: int) -> FaultConfig | None:
         return self.faults.active(kind, node, self.now())
 
-    # --- physics --------------------------------------------------------------------------
+    # --- physics (see ArmModel) --------------------------------------------------------------
     def motor_counts(self) -> np.ndarray:
-        self._refresh()
-        return self._counts
+        return self.arm.motor_counts()
 
     def motor_velocities(self) -> np.ndarray:
-        self._refresh()
-        return self._velocities
-
-    def _refresh(self) -> None:
-        t = self._t_phys
-        if t != self._cache_t:
-            self._counts = self.transmission.motor_counts(self.plant.joint_positions())
-            self._velocities = self.transmission.j2pp @ self.plant.joint_velocities()
-            self._cache_t = t
-
-    def _torques_changed(self) -> None:
-        """A puck's torque output may have changed: applied at the next physics step when we
-        own the plant, at once for an external one."""
-        if self.own_plant:
-            self._dirty = True
-        else:
-            self._apply_torques()
-
-    def _apply_torques(self) -> None:
-        self._dirty = False
-        tau_m = np.array([m.motor_torque() for m in self.motors])
-        self.plant.set_joint_torques(self.transmission.j2mp.T @ tau_m)
+        return self.arm.motor_velocities()
 
     def advance(self, now: float) -> None:
-        """Bring the owned plant up to ``now`` on a fixed grid of ``physics_dt_s`` steps.
+        """Bring the owned plant up to ``now`` (:meth:`ArmModel.advance`)."""
+        self.arm.advance(now)
 
-        The plant lags real time by less than one step (the sensors sample it at the last
-        grid point), which keeps the integration independent of how frames fall in time.
-        """
-        if not self.own_plant:
-            self._t_phys = now
-            self._cache_t = math.nan
-            return
-        step = self._step
-        assert step is not None
-        dt = self.cfg.physics_dt_s
-        n = math.floor((now - self._t_phys) / dt + 1e-9)
-        if n <= 0:
-            return
-        # torques depend on the state only when a puck brakes or servos; otherwise they are
-        # constant between bus events and are set once
-        varying = any(m.state_dependent for m in self.motors)
-        if not varying and self._dirty:
-            self._apply_torques()
-        for _ in range(n):
-            if varying:
-                self._apply_torques()
-                for m in self.motors:
-                    m.step(dt)
-            step(dt)
-            self._t_phys += dt
-            self._cache_t = math.nan  # the servos read the new state in the next step
+    def _torques_changed(self) -> None:
+        self.arm.torques_changed()
 
     # --- running -----------------------------------------------------------------------------
     async def run(self) -> None:
         """Receive and answer until :meth:`stop` or the link closes."""
-        self._t0 = self._t_phys = self.now()
+        self._t0 = self.arm.t = self.now()
         for spec in self.cfg.faults:
             self.inject(spec, t0=self._t0)
         self.safety.power_up()
