@@ -8,7 +8,10 @@ replies ready together go out in arbitration order (lowest id first), one after 
 
 A *control cycle* starts at each GET P to group 4; the model reports, per cycle, how long
 the wire was busy and that as a share of the cycle period (reference §5.6: about 0.8 ms of
-2 ms for a 7-DOF arm before stuffing).
+2 ms for a 7-DOF arm before stuffing; 0.93 ms here with worst-case stuffing). Frames are
+counted in the cycle in which they are sent or scheduled, so a host that issues cycles
+faster than the wire can carry them (e.g. catching up after a stall) shows a utilisation
+above 1: the demand exceeded the bus.
 """
 
 from __future__ import annotations
