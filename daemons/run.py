@@ -34,15 +34,18 @@ from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
 from daemons.arm.memring import MemoryRing
-from daemons.arm.ports import Pucks
+from daemons.arm.ports import Pucks, Rail
 from daemons.planar import run_planar
 from daemons.puck.config import DriverConfig
 from daemons.puck.driver import PuckDriver
+from daemons.rail.config import RailConfig
+from daemons.rail.driver import RailDriver
 from daemons.scenario import Scenario, load_named
 from daemons.summary import check, summarize
 from daemons.telemetry import CELL_TRUTH, TelemetryWriter, read
 from wamcell.clock import SimClock, run_sim
 from wamcell.errors import WamcellError
+from wamcell.links.base import ByteStream
 
 DEFAULT_PAIR = ("insertion", "insertion-constant")
 #: a run is stopped this long after the scenario's planned duration, s of run time
@@ -82,31 +85,44 @@ class Progress:
         self.stream.flush()
 
 
-def _pucks(cell: Any, side: str, links: dict[str, Any], clock: SimClock) -> Pucks:
-    """The arm's pucks: the puck driver on the emulated bus, or the plant directly."""
-    if side not in links:
-        return cast(Pucks, cell.pucks[side])
+def _parts(cell: Any, side: str, clock: SimClock, scenario: Scenario) -> tuple[Pucks, Rail]:
+    """The arm's pucks and rail: the real drivers on the emulated bus and Galil, or the
+    plant directly (``--devices direct``)."""
+    if cell.devices == "direct":
+        return cast(Pucks, cell.pucks[side]), cast(Rail, cell.rails[side])
     i = [s for s, _ in SIDES].index(side)
     # definePosition at where the arm really is, as the operator believes it: the plant's
     # encoder reading includes the joint zero error of 3.1.3
     home = tuple(float(x) for x in cell.plant.joint_positions(i))
-    return DriverPucks(PuckDriver(links[side], clock, DriverConfig(home=home)))
+    pucks = DriverPucks(PuckDriver(cell.can_links[side], clock, DriverConfig(home=home)))
+    r = scenario.rail
+    stream = cell.galil_streams[side]
+
+    async def opener() -> ByteStream:
+        return cast(ByteStream, stream)
+
+    rail = RailDriver(RailConfig(url="tcp://127.0.0.1:23", name=side, counts_per_m=r.counts_per_m,
+                                 speed=r.speed, accel=r.accel, decel=r.decel,
+                                 home_speed=r.home_speed, initial_pa=r.initial_pa, serial=False),
+                      clock=clock, opener=opener, log=logging.getLogger(f"wamcell.rail.{side}"))
+    return pucks, rail
 
 
 async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress, *,
                     out: Path, devices: str) -> tuple[Result, ...]:
     clock = SimClock()
-    cell = importlib.import_module(CELL_MODULE).SimCell(scenario.source, clock)
-    links = cell.attach_buses(out) if devices == "emulated" else {}
+    cell = importlib.import_module(CELL_MODULE).SimCell(scenario.source, clock, devices=devices,
+                                                        log_dir=out)
     await cell.start()
     ring = MemoryRing(clock)
     tel.channel("/cell/truth", CELL_TRUTH)
-    arms = [ArmDaemon(scenario, side, clock=clock, pucks=_pucks(cell, side, links, clock),
-                      rail=cell.rails[side], ring=ring.node(side, other),
-                      law=ImpedanceLaw(scenario, side), leader=side == "left",
-                      estimator=KalmanEstimator(scenario), telemetry=tel,
-                      log=logging.getLogger(f"wamcell.arm.{side}"))
-            for side, other in SIDES]
+    arms = []
+    for side, other in SIDES:
+        pucks, rail = _parts(cell, side, clock, scenario)
+        arms.append(ArmDaemon(scenario, side, clock=clock, pucks=pucks, rail=rail,
+                              ring=ring.node(side, other), law=ImpedanceLaw(scenario, side),
+                              leader=side == "left", estimator=KalmanEstimator(scenario),
+                              telemetry=tel, log=logging.getLogger(f"wamcell.arm.{side}")))
 
     async def watch() -> None:
         t = clock.now()

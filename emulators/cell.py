@@ -53,9 +53,9 @@ from emulators.plant.wam_cell import IK_SEEDS, cell_model
 from wamcell import wam_data
 from wamcell.clock import Clock
 from wamcell.errors import ConfigError, DeviceError
-from wamcell.links.base import CanLink
+from wamcell.links.base import ByteStream, CanLink
 from wamcell.links.candump import CandumpWriter
-from wamcell.links.memory import MemoryBus
+from wamcell.links.memory import MemoryBus, memory_stream_pair
 from wamcell.scenario_file import read_scenario_tables
 
 Vector = npt.NDArray[np.float64]
@@ -140,6 +140,7 @@ class CellOptions:
     grasp_within_m: float = 0.01  #: a hand closes within this of its grasp pose ...
     grasp_below: float = 0.02    #: ... once every joint is slower than this, rad/s
     servo_period_s: float = 0.001  #: the Galil's TM sample time
+    parked_m: float = 0.05       #: emulated rails: the sled starts this far from home, m
     rail_kp: float = 2.7e5       #: PT-mode servo of the rail stand-in, N/m ...
     rail_kd: float = 9.0e3       #: ... and N·s/m (~60 rad/s for a 75 kg sled)
 
@@ -147,30 +148,48 @@ class CellOptions:
 class SimCell:
     """The plant of one scenario, its grasp operator and device stand-ins, on ``clock``."""
 
-    def __init__(self, scenario: str | Path, clock: Clock, options: CellOptions | None = None) -> None:
+    def __init__(self, scenario: str | Path, clock: Clock, options: CellOptions | None = None, *,
+                 devices: str = "emulated", log_dir: Path | None = None) -> None:
         self.tables = read_scenario_tables(scenario)
         if self.tables.get("kind", "cell") != "cell":
             raise ConfigError(f"{scenario}: SimCell builds the two-WAM cell, not {self.tables['kind']!r}")
+        if devices not in ("emulated", "direct"):
+            raise ConfigError(f"devices = {devices!r} (expected 'emulated' or 'direct')", key="devices")
         self.options = options or CellOptions()
         self.clock = clock
-        self.config = pregrasp_postures(plant_config(self.tables), self.options.pregrasp)
+        self.devices = devices
+        config = pregrasp_postures(plant_config(self.tables), self.options.pregrasp)
+        if devices == "emulated":  # the sled waits near its home switch until the Galil homes it
+            config = replace(config, left=replace(config.left, rail=replace(
+                config.left.rail, initial_position=self.options.parked_m)), right=replace(
+                config.right, rail=replace(config.right.rail, initial_position=self.options.parked_m)))
+        self.config = config
         self.plant = Plant(cell_model(self.config), self.config)
-        self.rails = {s: DirectRail(self, i) for i, s in enumerate(SIDES)}
-        self.pucks = {s: DirectPucks(self, i) for i, s in enumerate(SIDES)}
         self._tasks: list[asyncio.Task[None]] = []
+        self._galil_ends: dict[str, ByteStream] = {}
         self._writers: list[CandumpWriter] = []
         self.buses: dict[str, Any] = {}
+        self.galils: dict[str, Any] = {}
+        self.can_links: dict[str, CanLink] = {}
+        self.galil_streams: dict[str, ByteStream] = {}
+        self.rails: dict[str, DirectRail] = {}
+        self.pucks: dict[str, DirectPucks] = {}
         self.grasped_at: dict[str, float] = {}
+        if devices == "direct":
+            self.rails = {s: DirectRail(self, i) for i, s in enumerate(SIDES)}
+            self.pucks = {s: DirectPucks(self, i) for i, s in enumerate(SIDES)}
+        else:
+            self._attach_buses(log_dir)
+            self._attach_galils()
 
-    def attach_buses(self, log_dir: Path | None = None) -> dict[str, CanLink]:
-        """Put each arm's pucks on an in-memory CAN bus (the WAM puck emulator on the plant);
-        returns the host's attachment per side. With ``log_dir`` every frame of each bus goes
-        to ``can-<side>.log`` in candump format. Call before :meth:`start`."""
+    def _attach_buses(self, log_dir: Path | None) -> None:
+        """Each arm's pucks on an in-memory CAN bus (the WAM puck emulator on the plant); the
+        host's attachment goes to :attr:`can_links`. With ``log_dir`` every frame of each bus
+        goes to ``can-<side>.log`` in candump format."""
         from emulators.plant.ports import ArmPort
         from emulators.wam_puck.bus import WamBusEmulator
         from emulators.wam_puck.config import BusConfig
 
-        hosts: dict[str, CanLink] = {}
         for i, side in enumerate(SIDES):
             bus = MemoryBus(side)
             if log_dir is not None:
@@ -180,8 +199,19 @@ class SimCell:
             cfg = BusConfig(name=side, initial_q=self.config_q0(i), seed=i)
             self.buses[side] = WamBusEmulator(cfg, bus.attach("pucks"), self.clock,
                                               plant=ArmPort(self.plant, i), own_plant=False)
-            hosts[side] = bus.attach("host")
-        return hosts
+            self.can_links[side] = bus.attach("host")
+
+    def _attach_galils(self) -> None:
+        """Each rail's Galil 1816 emulator on the plant's sled, served on an in-memory stream;
+        the host's end goes to :attr:`galil_streams`."""
+        from emulators.galil1816.device import Galil1816
+        from emulators.plant.ports import RailPort
+
+        for i, side in enumerate(SIDES):
+            self.galils[side] = Galil1816(self.clock, rail=RailPort(self.plant, i))
+            device_end, host_end = memory_stream_pair(f"galil-{side}")
+            self._galil_ends[side] = device_end
+            self.galil_streams[side] = host_end
 
     def config_q0(self, arm: int) -> tuple[float, ...]:
         """Where arm ``arm``'s joints start (true angles), rad."""
@@ -189,9 +219,14 @@ class SimCell:
 
     async def start(self) -> None:
         self.plant.attach_clock(self.clock.now)
+        from emulators.galil1816.transport import serve
+
         self._tasks = [asyncio.ensure_future(self._operator()),
                        *(asyncio.ensure_future(r.servo()) for r in self.rails.values()),
-                       *(asyncio.ensure_future(b.run()) for b in self.buses.values())]
+                       *(asyncio.ensure_future(b.run()) for b in self.buses.values()),
+                       *(asyncio.ensure_future(g.run()) for g in self.galils.values()),
+                       *(asyncio.ensure_future(serve(self.galils[s], end))
+                         for s, end in self._galil_ends.items())]
         if self.buses:
             self._tasks.append(asyncio.ensure_future(self._rest_until_active()))
 
@@ -359,7 +394,8 @@ def planar_plant(scenario: str | Path) -> Plant:
     yaw = float(path.get("start_rpy", (0.0, 0.0, 0.0))[2])
     grasps = [tables["grasp"][s]["pose"][0][3] for s in SIDES]
     return planar_cell(PlanarConfig(
-        link_length=float(p["link_m"][0]), link_mass=float(p["link_mass_kg"]),
+        link_lengths=(float(p["link_m"][0]), float(p["link_m"][1])),
+        link_masses=(float(p["link_mass_kg"]),) * 2,
         base_separation=float(p["base_separation_m"]),
         object_length=float(grasps[1] - grasps[0]), object_mass=float(tables["object"]["mass"]),
         object_pose=(float(start[0]), float(start[1]), yaw),
