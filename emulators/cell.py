@@ -60,6 +60,8 @@ from wamcell.scenario_file import read_scenario_tables
 
 Vector = npt.NDArray[np.float64]
 SIDES = ("left", "right")
+#: points along the pipe that meet the contact bodies (odd: one at the centre, symmetric)
+CONTACT_SAMPLES = 11
 
 
 def _pose(m: Any) -> Pose:
@@ -72,7 +74,7 @@ def _object(t: Mapping[str, Any], grasps: tuple[Pose, ...]) -> ObjectConfig:
     axis = "xyz"[int(np.argmin(inertia))]  # a pipe's axis of symmetry has the smallest moment
     return ObjectConfig(mass=float(t["mass"]), inertia=tuple(inertia.tolist()), axis=axis,  # type: ignore[arg-type]
                         length=float(t["length"]), radius=float(t.get("outer_d", 0.02)) / 2,
-                        grasps=grasps)
+                        grasps=grasps, samples=CONTACT_SAMPLES)
 
 
 def _joints(plant: Mapping[str, Any], arm: Mapping[str, Any]) -> JointReality:
