@@ -6,7 +6,7 @@ arm daemons share the experiment, never code. :func:`plant_config` maps the scen
 :class:`emulators.plant.config.PlantConfig`; :class:`SimCell` runs that plant on a clock with
 
 * a **grasp operator**: a hand closes on the object once its tool has come to rest within
-  ``grasp_within_m`` of its grasp pose (the grasp state of A.3: the thesis's operator closed
+  ``grasp_within_m`` and ``grasp_within_rad`` of its grasp pose (the grasp state of A.3: the thesis's operator closed
   the Barrett Hands; here the hand closes by itself when the arm is there);
 * **device stand-ins** (:class:`DirectPucks`, :class:`DirectRail`): the two ports of an arm
   daemon served straight from the plant, for runs where the CAN and Galil emulators are not
@@ -140,6 +140,7 @@ def pregrasp_postures(cfg: PlantConfig, offset: tuple[float, float, float]) -> P
 class CellOptions:
     pregrasp: tuple[float, float, float] = (0.0, 0.0, 0.1)  #: start offset from the grasp, m, {S}
     grasp_within_m: float = 0.01  #: a hand closes within this of its grasp pose ...
+    grasp_within_rad: float = 0.1  #: ... turned less than this from it ...
     grasp_below: float = 0.02    #: ... once every joint is slower than this, rad/s
     servo_period_s: float = 0.001  #: the Galil's TM sample time
     parked_m: float = 0.05       #: emulated rails: the sled starts this far from home, m
@@ -282,7 +283,9 @@ class SimCell:
                 nominal = pin.SE3(pose_matrix(self.config.object.grasps[i]))
                 err = nominal.actInv(p.grasps.tool_in_object(i, p.q))
                 slow = float(np.max(np.abs(p.joint_velocities(i)))) < o.grasp_below
-                if float(np.linalg.norm(err.translation)) < o.grasp_within_m and slow:
+                turned = float(np.linalg.norm(pin.log3(err.rotation)))
+                near = float(np.linalg.norm(err.translation)) < o.grasp_within_m
+                if near and turned < o.grasp_within_rad and slow:
                     with contextlib.suppress(DeviceError):
                         p.grasp(i)
                         self.grasped_at[side] = self.clock.now()
