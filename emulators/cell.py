@@ -6,8 +6,9 @@ arm daemons share the experiment, never code. :func:`plant_config` maps the scen
 :class:`emulators.plant.config.PlantConfig`; :class:`SimCell` runs that plant on a clock with
 
 * a **grasp operator**: a hand closes on the object once its tool has come to rest within
-  ``grasp_within_m`` and ``grasp_within_rad`` of its grasp pose (the grasp state of A.3: the thesis's operator closed
-  the Barrett Hands; here the hand closes by itself when the arm is there);
+  ``grasp_within_m`` and ``grasp_within_rad`` of its grasp pose (the grasp state of A.3: the
+  thesis's operator closed the Barrett Hands; here the hand closes by itself when the arm is
+  there);
 * **device stand-ins** (:class:`DirectPucks`, :class:`DirectRail`): the two ports of an arm
   daemon served straight from the plant, for runs where the CAN and Galil emulators are not
   in the loop. The pucks quantise to 4096 counts per motor revolution; the rail is a PT-mode
