@@ -33,8 +33,8 @@ from daemons.arm.adapters import DriverPucks
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
-from daemons.arm.memring import MemoryRing
 from daemons.arm.ports import Pucks, Rail
+from daemons.arm.ringnode import NodeRing
 from daemons.planar import run_planar
 from daemons.puck.config import DriverConfig
 from daemons.puck.driver import PuckDriver
@@ -43,6 +43,9 @@ from daemons.rail.driver import RailDriver
 from daemons.scenario import Scenario, load_named
 from daemons.summary import check, summarize
 from daemons.telemetry import CELL_TRUTH, TelemetryWriter, read
+from shm_ring.config import RingConfig
+from shm_ring.factory import make_node
+from shm_ring.memory import MemoryRing as ShmMemoryRing
 from wamcell.clock import SimClock, run_sim
 from wamcell.errors import WamcellError
 from wamcell.links.base import ByteStream
@@ -114,13 +117,19 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     cell = importlib.import_module(CELL_MODULE).SimCell(scenario.source, clock, devices=devices,
                                                         log_dir=out)
     await cell.start()
-    ring = MemoryRing(clock)
+    memory = ShmMemoryRing()
+    nodes = [make_node(RingConfig(node_id=i, nodes=(0, 1), transport="memory",
+                                  period_s=scenario.period_s), clock, memory=memory, incarnation=i + 1)
+             for i in range(2)]
+    for node in nodes:
+        await node.open()
     tel.channel("/cell/truth", CELL_TRUTH)
     arms = []
-    for side, other in SIDES:
+    for i, (side, other) in enumerate(SIDES):
         pucks, rail = _parts(cell, side, clock, scenario)
+        ring = NodeRing(nodes[i], peer_id=1 - i, peer_side=other, period_s=scenario.period_s)
         arms.append(ArmDaemon(scenario, side, clock=clock, pucks=pucks, rail=rail,
-                              ring=ring.node(side, other), law=ImpedanceLaw(scenario, side),
+                              ring=ring, law=ImpedanceLaw(scenario, side),
                               leader=side == "left", estimator=KalmanEstimator(scenario),
                               telemetry=tel, log=logging.getLogger(f"wamcell.arm.{side}")))
 
@@ -140,6 +149,8 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     finally:
         watcher.cancel()
         await asyncio.gather(watcher, return_exceptions=True)
+        for node in nodes:
+            await node.close()
         await cell.stop()
     progress.show(clock.now(), " ".join(f"{r.side}={r.state.name.lower()}" for r in results), final=True)
     return tuple(results)
