@@ -54,3 +54,16 @@ async def galil_emulator() -> AsyncIterator[Running]:
         yield Running(parse_ready(child.ready), child)
     finally:
         assert await child.stop() == 0
+
+
+@pytest.fixture
+async def puck_emulator() -> AsyncIterator[Running]:
+    """One WAM bus served over socketcand, with the F/T sensor, the pendant in manual mode."""
+    child = await start_child(
+        python_module("emulators.wam_puck", "--serve", "socketcand://127.0.0.1:0/can0",
+                      "--control", "tcp://127.0.0.1:0", "--ft", "--pendant", "manual"),
+        lambda line: line.startswith("wam_puck ready"))
+    try:
+        yield Running(parse_ready(child.ready), child)
+    finally:
+        assert await child.stop() == 0

@@ -53,6 +53,63 @@ async def test_galil_script_against_the_emulator(galil_emulator: Running, tmp_pa
     assert err[-1].endswith("2 of 10 command(s) failed")
 
 
+PUCK_SCRIPT = """\
+# bring one WAM up by hand, as libbarrett does (puck reference §4.4)
+enumerate
+get safety MODE
+shift-idle
+wake
+get 4 IPNM
+set g4 MODE IDLE
+set safety ZERO 1
+shift-activate
+get g4 P
+torques 100 -200 300 0 0 0 0
+get safety PEN
+sniff node 10
+raw 00A#08
+sniff off
+estop
+get 1 MODE
+state
+"""
+
+
+async def test_puck_script_against_the_emulator(puck_emulator: Running, tmp_path: Path) -> None:
+    url, control = puck_emulator.fields["serve"], puck_emulator.fields["control"]
+    res = await run_repl(tmp_path, [url, "--control", control, "--wake-settle", "600"], PUCK_SCRIPT)
+    assert res.rc == 1, res.err  # only 'get 1 MODE' after the E-stop fails: pucks are in monitor
+    out = res.answers()
+    block = out[out.index("> enumerate") + 2:out.index("> get safety MODE") - 1]
+    rows = {line.split()[0]: line for line in block}
+    assert set(rows) == {*(f"puck{n}" for n in range(1, 8)), "ft", "safety"}
+    assert rows["safety"].endswith("safety VERS 61+") and rows["puck1"].endswith("monitor")
+    assert any(re.match(r"safety\s+MODE = 0 \(ESTOP\)\s+[0-9.]+ ms", line) for line in out)
+    assert "shift-idle: safety MODE now IDLE" in out
+    woke = [line for line in out if re.match(r"puck\d\s+2 \(READY\)\s+VERS \d+\s+motor VERS", line)]
+    assert len(woke) == 7
+    assert any(re.match(r"puck4\s+IPNM = 2700\s+[0-9.]+ ms", line) for line in out)
+    assert "sent 404#880000000000  SET MODE = 0 (IDLE) → g4" in out
+    assert "shift-activate: safety MODE now ACTIVE" in out
+    assert len([line for line in out if re.match(r"puck\d\s+P = -?\d+ \(packed, group 3\)", line)]) == 7
+    assert "sent 401#AA0193F3804B0000  0x401 host→grp1 torques=100,-200,300,0" in out
+    assert any(re.match(r"safety\s+PEN = \d+ \(velocity=", line) for line in out)
+    assert "sniffing node 10" in out
+    assert any(re.match(r"0x546 puck10→grp6 MODE=2\s+[0-9.]+ ms", line) for line in out)
+    assert "estop: safety MODE now ESTOP" in out
+    assert any(line.startswith("safety  MODE ESTOP (pendant E-stop)") for line in out)
+    err = res.err.splitlines()
+    assert "get 1 MODE: property 'MODE' is not in the monitor table" in err[0]
+    assert err[-1].endswith("1 of 17 command(s) failed")
+
+
+async def test_emulate_puck_starts_and_stops_its_own(tmp_path: Path) -> None:
+    res = await run_repl(tmp_path, ["--emulate", "puck"], "get safety STAT\nfaults\n")
+    assert res.rc == 0, res.err
+    assert re.match(r"safety\s+STAT = 2 \(READY\)", res.answers()[1])
+    assert res.answers()[-1] == "no faults"
+
+
 async def test_emulate_galil_starts_and_stops_its_own(tmp_path: Path) -> None:
     res = await run_repl(tmp_path, ["--emulate", "galil"], "TPA\nstate\n")
     assert res.rc == 0, res.err

@@ -34,6 +34,7 @@ from wamcell.repl.console import open_history, run_console, run_script
 from wamcell.repl.control import ControlClient, add_emulator_commands
 from wamcell.repl.emulate import EMULATORS, start_emulator
 from wamcell.repl.galil_session import GalilSession
+from wamcell.repl.puck_control import RemotePuckControl, add_puck_commands
 from wamcell.repl.shell import Output, Session, Shell, stdio_output
 from wamcell.repl.target import classify
 
@@ -70,6 +71,8 @@ def build_parser() -> _Parser:
     p.add_argument("--emulate", choices=sorted(EMULATORS), help="start our emulator and attach to it")
     p.add_argument("--script", metavar="FILE",
                    help="run the commands in FILE ('-' = stdin) without a terminal")
+    p.add_argument("--emulator-arg", action="append", default=[], metavar="ARG",
+                   help="with --emulate: one more argument for the emulator (e.g. --emulator-arg=--hand)")
     p.add_argument("--control", metavar="URL", help="the emulator's control port, tcp://127.0.0.1:PORT")
     p.add_argument("--timeout", type=_ms, default=1.0, metavar="MS", help="reply timeout (default 1000)")
     p.add_argument("--probe", type=_ms, default=0.05, metavar="MS",
@@ -89,6 +92,7 @@ def build_parser() -> _Parser:
 class Args:
     url: str | None
     emulate: str | None
+    emulator_arg: list[str]
     script: str | None
     control: str | None
     timeout: float
@@ -147,14 +151,17 @@ async def run(args: Args, out: Output | None = None) -> int:
         url, control_url = args.url, args.control
         kind = None
         if args.emulate is not None:
-            emu = await stack.enter_async_context(start_emulator(args.emulate))
+            emu = await stack.enter_async_context(start_emulator(args.emulate, tuple(args.emulator_arg)))
             url, control_url, kind = emu.url, emu.control, args.emulate
         assert url is not None
         session = await stack.enter_async_context(open_session(url, args, out))
         if control_url is not None:
             client = await ControlClient.connect(control_url, kind or _kind_of(session))
             stack.push_async_callback(client.aclose)
-            add_emulator_commands(session.table, client, out)
+            if isinstance(session, CanSession):
+                add_puck_commands(session.table, RemotePuckControl(client), out, session.forget)
+            else:
+                add_emulator_commands(session.table, client, out)
         shell = Shell(session, out)
         if args.script is not None:
             lines = sys.stdin.readlines() if args.script == "-" else _read(args.script)

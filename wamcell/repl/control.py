@@ -4,7 +4,9 @@ An emulator announces a loopback control port in its ready line. The console spe
 over TCP, one request line and one reply line per command, in the emulator's own dialect:
 
 * Galil 1816 (``emulators/galil1816/control.py``): text lines; the reply is ``ok``,
-  ``error: ...`` or the data (``state`` -> ``key=value ...``).
+  ``error: ...`` or the data (``state`` -> ``key=value ...``);
+* WAM puck (``emulators/wam_puck/control.py``): JSON lines, ``{"cmd": ...}`` in and
+  ``{"ok": true, ...}`` / ``{"ok": false, "error": ...}`` out (see :mod:`.puck_control`).
 
 The console commands each emulator offers are tables of data (:data:`COMMANDS`); replies
 that report an error become a :class:`ControlError` (a DeviceError), so a script counts them.
@@ -14,11 +16,14 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import urllib.parse
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
-from wamcell.errors import ConfigError, DeviceError, LinkClosed, LinkError, LinkTimeout
+from wamcell.errors import ConfigError, DeviceError, LinkClosed, LinkError, LinkTimeout, ProtocolError
 from wamcell.repl.language import Command, CommandTable, Handler, Param
 from wamcell.repl.shell import Output
 
@@ -69,7 +74,7 @@ class ControlClient:
         parts = urllib.parse.urlsplit(url)
         if parts.scheme != "tcp" or not parts.hostname or parts.port is None:
             raise ConfigError(f"control URL {url!r}: expected tcp://HOST:PORT", key="--control", value=url)
-        if kind not in COMMANDS:
+        if kind not in (*COMMANDS, "puck"):
             raise ConfigError(f"no control commands for a {kind!r} emulator", key="--control", value=url)
         try:
             reader, writer = await asyncio.wait_for(
@@ -79,7 +84,27 @@ class ControlClient:
         return cls(kind, reader, writer, timeout)
 
     async def call(self, line: str) -> str:
-        """Send one request line; return the reply line, or raise DeviceError if it is an error."""
+        """Text dialect: send one request line; the reply line, or ControlError for ``error:``."""
+        reply = await self._exchange(line)
+        if reply.startswith("error:"):
+            raise ControlError(reply[len("error:"):].strip())
+        return reply
+
+    async def call_json(self, request: Mapping[str, Any]) -> dict[str, Any]:
+        """JSON-lines dialect: send one object; the reply object, or ControlError when it says
+        ``"ok": false`` (its ``error`` text)."""
+        text = await self._exchange(json.dumps(dict(request)))
+        try:
+            reply = json.loads(text)
+        except ValueError:
+            raise ProtocolError(f"control port: reply {text[:80]!r} is not JSON") from None
+        if not isinstance(reply, dict):
+            raise ProtocolError(f"control port: reply {text[:80]!r} is not a JSON object")
+        if not reply.get("ok"):
+            raise ControlError(str(reply.get("error", "request refused")))
+        return reply
+
+    async def _exchange(self, line: str) -> str:
         async with self._lock:
             try:
                 self._writer.write(line.encode() + b"\n")
@@ -91,10 +116,7 @@ class ControlClient:
                 raise LinkClosed(f"control port: {exc}") from exc
         if not raw:
             raise LinkClosed("control port closed by the emulator")
-        reply = raw.decode("utf-8", "replace").strip()
-        if reply.startswith("error:"):
-            raise ControlError(reply[len("error:"):].strip())
-        return reply
+        return raw.decode("utf-8", "replace").strip()
 
     async def aclose(self) -> None:
         self._writer.close()

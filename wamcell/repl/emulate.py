@@ -32,6 +32,10 @@ class EmulatorSpec:
 
 
 EMULATORS = MappingProxyType({
+    "puck": EmulatorSpec(
+        "emulators.wam_puck",
+        ("--serve", "socketcand://127.0.0.1:0/can0", "--control", "tcp://127.0.0.1:0", "--ft"),
+        "wam_puck ready", "serve", "control"),
     "galil": EmulatorSpec(
         "emulators.galil1816",
         ("--listen", "tcp://127.0.0.1:0", "--control", "tcp://127.0.0.1:0"),

@@ -18,7 +18,8 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
 from wamcell.errors import WamcellError
-from wamcell.repl.control import ControlError
+from wamcell.repl.can_nodes import node_name
+from wamcell.repl.control import ControlClient, ControlError
 from wamcell.repl.language import Command, CommandError, CommandTable, Param
 from wamcell.repl.shell import Output
 
@@ -85,6 +86,37 @@ class LocalPuckControl:
         return dict(self._call(self.api.state))
 
 
+class RemotePuckControl:
+    """A :class:`PuckControl` over the emulator's JSON-lines control port."""
+
+    def __init__(self, client: ControlClient, bus: str | None = None) -> None:
+        self.client = client
+        self.bus = bus
+
+    async def _ask(self, cmd: str, **fields: Any) -> dict[str, Any]:
+        request = {"cmd": cmd, **fields, **({"bus": self.bus} if self.bus else {})}
+        return await self.client.call_json(request)
+
+    async def press(self, button: str) -> bool:
+        return bool((await self._ask("press", button=button)).get("changed"))
+
+    async def set_pendant(self, mode: str) -> None:
+        await self._ask("pendant", mode=mode)
+
+    async def inject(self, spec: Mapping[str, Any]) -> None:
+        await self._ask("fault", **spec)
+
+    async def clear_faults(self, kind: str | None) -> int:
+        reply = await self._ask("clear", **({"kind": kind} if kind else {}))
+        return int(reply.get("cleared", 0))
+
+    async def state(self) -> dict[str, Any]:
+        state = (await self._ask("state")).get("state")
+        if not isinstance(state, dict):
+            raise ControlError("state reply without a state object")
+        return state
+
+
 def parse_fault(args: Sequence[str]) -> dict[str, Any]:
     """``KIND key=value ...`` -> a fault spec mapping (numbers parsed, ints kept ints)."""
     spec: dict[str, Any] = {"kind": args[0]}
@@ -118,7 +150,7 @@ def state_lines(state: Mapping[str, Any]) -> list[str]:
         lines.append("q       " + " ".join(f"{float(v):+.4f}" for v in state["q"]) + "  rad")
     for p in state.get("pucks", []):
         extra = "".join(f" {k} {p[k]}" for k in ("mode", "P", "torque") if p.get(k) is not None)
-        lines.append(f"puck{p.get('node'):<4}{p.get('stat')} VERS {p.get('vers')}{extra}")
+        lines.append(f"{node_name(int(p.get('node', 0))):<8}{p.get('stat')} VERS {p.get('vers')}{extra}")
     wire = state.get("wire", {})
     if wire:
         lines.append(f"wire    {wire.get('cycles')} cycles, utilisation last {wire.get('last_utilisation')}, "
