@@ -1,123 +1,22 @@
-"""Per-cycle telemetry into MCAP files that standard tools open (Foxglove, the ``mcap`` CLI).
+"""Per-cycle telemetry of an arm daemon (ARCHITECTURE "One control cycle", step 7).
 
-Each channel has a fixed :class:`Layout` -- a table of fields (name, type, count, unit) -- that is
-at once the schema written into the file and the codec of its messages. Messages use the
-``ros1`` encoding (schema encoding ``ros1msg``): fixed-size little-endian fields, no padding,
-``float64[8] q`` being eight doubles with no length prefix. That is compact (one ``struct``
-pack per cycle), and Foxglove decodes it natively. Chunks are zstd-compressed.
-
-Reading back (:func:`read`) decodes with the layout parsed from the *file's* schema, not from
-this module's tables, so a file stays readable after the layouts change.
-
-Timestamps: ``log_time`` is the control time in ns plus ``epoch_ns`` (0 on simulated time,
-the wall-clock epoch of the run's start on real time).
+The file format, the writer and the reader are shared with the emulated cell in
+:mod:`wamcell.telemetry` (re-exported here); this module adds the arm's channel layout.
 """
 
 from __future__ import annotations
 
-import struct
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
-from typing import IO
+from wamcell.telemetry import (
+    CELL_TRUTH,
+    Arrays,
+    Field,
+    Layout,
+    TelemetryWriter,
+    parse_schema,
+    read,
+)
 
-import numpy as np
-import numpy.typing as npt
-from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
-
-from wamcell.errors import ProtocolError
-
-#: ros1 type -> struct code
-_CODES = {"float64": "d", "float32": "f", "uint32": "I", "int32": "i", "uint8": "B", "int64": "q"}
-
-
-@dataclass(frozen=True)
-class Field:
-    """One field of a channel: ``count`` values of ``type`` (1 = scalar), in ``unit``."""
-
-    name: str
-    type: str = "float64"
-    count: int = 1
-    unit: str = ""
-
-
-@dataclass(frozen=True)
-class Layout:
-    """A message layout: its schema name and fields, in wire order (names unique)."""
-
-    name: str
-    fields: tuple[Field, ...]
-
-    def __post_init__(self) -> None:
-        names = [f.name for f in self.fields]
-        if len(set(names)) != len(names):
-            raise ValueError(f"{self.name}: duplicate field names in {names}")
-
-    @property
-    def fmt(self) -> str:
-        return "<" + "".join(f"{f.count if f.count > 1 else ''}{_CODES[f.type]}" for f in self.fields)
-
-    @property
-    def size(self) -> int:
-        return struct.calcsize(self.fmt)
-
-    def schema(self) -> str:
-        """The ros1msg definition, one field per line, unit as a comment."""
-        lines = []
-        for f in self.fields:
-            arr = f"[{f.count}]" if f.count > 1 else ""
-            unit = f"  # {f.unit}" if f.unit else ""
-            lines.append(f"{f.type}{arr} {f.name}{unit}")
-        return "\n".join(lines) + "\n"
-
-    def encode(self, values: Mapping[str, float | Sequence[float] | npt.NDArray[np.float64]]) -> bytes:
-        """Pack one message; every field must be present with its count of values."""
-        flat: list[float | int] = []
-        for f in self.fields:
-            v = values[f.name]
-            real = f.type in ("float64", "float32")
-            if f.count == 1:
-                flat.append(float(v) if real else int(v))  # type: ignore[arg-type]
-            else:
-                seq = np.asarray(v, dtype=np.float64).ravel()
-                if seq.size != f.count:
-                    raise ValueError(f"{self.name}.{f.name}: {seq.size} values, expected {f.count}")
-                flat.extend(seq.tolist() if real else seq.astype(int).tolist())
-        return struct.pack(self.fmt, *flat)
-
-    def decode(self, data: bytes) -> dict[str, float | tuple[float, ...]]:
-        if len(data) != self.size:
-            raise ProtocolError(f"{self.name}: message of {len(data)} bytes, expected {self.size}")
-        flat = struct.unpack(self.fmt, data)
-        out: dict[str, float | tuple[float, ...]] = {}
-        i = 0
-        for f in self.fields:
-            out[f.name] = flat[i] if f.count == 1 else tuple(flat[i:i + f.count])
-            i += f.count
-        return out
-
-
-def parse_schema(name: str, text: str) -> Layout:
-    """The inverse of :meth:`Layout.schema` for the subset written here."""
-    fields = []
-    for line in text.splitlines():
-        body = line.split("#", 1)[0].strip()
-        if not body:
-            continue
-        unit = line.split("#", 1)[1].strip() if "#" in line else ""
-        try:
-            tp, fname = body.split()
-            count = 1
-            if tp.endswith("]"):
-                tp, n = tp[:-1].split("[")
-                count = int(n)
-        except ValueError as e:
-            raise ProtocolError(f"{name}: cannot parse schema line {line!r}") from e
-        if tp not in _CODES:
-            raise ProtocolError(f"{name}: unsupported field type {tp!r}")
-        fields.append(Field(fname, tp, count, unit))
-    return Layout(name, tuple(fields))
+__all__ = ["ARM_CYCLE", "CELL_TRUTH", "Arrays", "Field", "Layout", "TelemetryWriter", "parse_schema", "read"]
 
 
 def _v(name: str, n: int, unit: str) -> Field:
@@ -139,75 +38,3 @@ ARM_CYCLE = Layout("wamcell/ArmCycle", (
     Field("missed", "uint32"), Field("overruns", "uint32"),
 ))
 
-#: The plant's ground truth (what the arms cannot know).
-CELL_TRUTH = Layout("wamcell/CellTruth", (
-    Field("t", unit="s"),
-    _v("object", 6, "true object pose: m, rad (rpy)"),
-    _v("contact", 6, "contact wrench on the object: N, N·m"),
-    Field("contact_force", unit="N"), Field("internal_force", unit="N"),
-    _v("env_displacement", 3, "how far the environment was pushed: m"),
-))
-
-
-class TelemetryWriter:
-    """An MCAP file with one channel per topic; ``write`` adds one message."""
-
-    def __init__(self, path: str | Path, *, epoch_ns: int = 0) -> None:
-        self.path = Path(path)
-        self._file: IO[bytes] | None = self.path.open("wb")
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="wamcell")
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, tuple[int, Layout]] = {}
-        self._seq = 0
-        self.epoch_ns = epoch_ns
-        self.count = 0
-
-    def channel(self, topic: str, layout: Layout) -> None:
-        if layout.name not in self._schemas:
-            self._schemas[layout.name] = self._writer.register_schema(
-                name=layout.name, encoding="ros1msg", data=layout.schema().encode())
-        cid = self._writer.register_channel(
-            topic=topic, message_encoding="ros1", schema_id=self._schemas[layout.name])
-        self._channels[topic] = (cid, layout)
-
-    def write(self, topic: str, t: float, values: Mapping[str, object]) -> None:
-        cid, layout = self._channels[topic]
-        stamp = self.epoch_ns + round(t * 1e9)
-        self._seq += 1
-        self._writer.add_message(channel_id=cid, log_time=stamp, publish_time=stamp,
-                                 data=layout.encode(values), sequence=self._seq)  # type: ignore[arg-type]
-        self.count += 1
-
-    def metadata(self, name: str, data: Mapping[str, str]) -> None:
-        self._writer.add_metadata(name, dict(data))
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._writer.finish()  # type: ignore[no-untyped-call]
-            self._file.close()
-            self._file = None
-
-
-Arrays = dict[str, npt.NDArray[np.float64]]
-
-
-def read(path: str | Path, topics: Iterable[str] | None = None) -> dict[str, Arrays]:
-    """Every message of every (or the given) topic as arrays: ``{topic: {field: array}}``;
-    an array field of count n becomes an (N, n) array."""
-    wanted = None if topics is None else set(topics)
-    rows: dict[str, list[dict[str, float | tuple[float, ...]]]] = {}
-    layouts: dict[str, Layout] = {}
-    with Path(path).open("rb") as f:
-        for schema, channel, message in make_reader(f).iter_messages(topics=wanted and list(wanted)):
-            if schema is None:
-                raise ProtocolError(f"{path}: channel {channel.topic} has no schema")
-            if channel.topic not in layouts:
-                layouts[channel.topic] = parse_schema(schema.name, schema.data.decode())
-                rows[channel.topic] = []
-            rows[channel.topic].append(layouts[channel.topic].decode(message.data))
-    out: dict[str, Arrays] = {}
-    for topic, recs in rows.items():
-        out[topic] = {f.name: np.array([r[f.name] for r in recs], dtype=np.float64)
-                      for f in layouts[topic].fields}
-    return out

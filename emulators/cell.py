@@ -61,8 +61,9 @@ from wamcell.scenario_file import read_scenario_tables
 
 Vector = npt.NDArray[np.float64]
 SIDES = ("left", "right")
-#: points along the pipe that meet the contact bodies (odd: one at the centre, symmetric)
-CONTACT_SAMPLES = 11
+#: points along the pipe that meet the contact bodies: odd (one at the centre, symmetric) and
+#: closer than the bar and the pipe are thick (1.24 m / 30 = 41 mm < 2 x (12.5 + 32) mm)
+CONTACT_SAMPLES = 31
 
 
 def _pose(m: Any) -> Pose:
@@ -171,6 +172,8 @@ class SimCell:
         self.plant = Plant(cell_model(self.config), self.config)
         self._tasks: list[asyncio.Task[None]] = []
         self._galil_ends: dict[str, ByteStream] = {}
+        self._memory_buses: dict[str, MemoryBus] = {}
+        self._servers: list[Any] = []
         self._writers: list[CandumpWriter] = []
         self.buses: dict[str, Any] = {}
         self.galils: dict[str, Any] = {}
@@ -186,6 +189,24 @@ class SimCell:
             self._attach_buses(log_dir)
             self._attach_galils()
 
+    async def serve(self) -> dict[str, dict[str, str]]:
+        """Serve the emulated devices on 127.0.0.1 for daemons in other processes: each CAN bus
+        with the socketcand protocol, each Galil on TCP (ephemeral ports). Returns the URLs,
+        ``{"can": {side: url}, "galil": {side: url}}``. Call after :meth:`start`."""
+        from emulators.galil1816.transport import TcpServer
+        from wamcell.links.socketcand_server import SocketcandServer
+
+        urls: dict[str, dict[str, str]] = {"can": {}, "galil": {}}
+        for side in SIDES:
+            can = SocketcandServer(channel=side, bus=self._memory_buses[side])
+            await can.start()
+            galil = TcpServer(self.galils[side])
+            await galil.start()
+            self._servers += [can, galil]
+            urls["can"][side] = can.url
+            urls["galil"][side] = galil.url
+        return urls
+
     def _attach_buses(self, log_dir: Path | None) -> None:
         """Each arm's pucks on an in-memory CAN bus (the WAM puck emulator on the plant); the
         host's attachment goes to :attr:`can_links`. With ``log_dir`` every frame of each bus
@@ -196,6 +217,7 @@ class SimCell:
 
         for i, side in enumerate(SIDES):
             bus = MemoryBus(side)
+            self._memory_buses[side] = bus
             if log_dir is not None:
                 writer = CandumpWriter(log_dir / f"can-{side}.log", channel=side)
                 self._writers.append(writer)
@@ -259,6 +281,9 @@ class SimCell:
             p.sync()
 
     async def stop(self) -> None:
+        for server in self._servers:
+            await server.aclose()
+        self._servers = []
         for b in self.buses.values():
             b.stop()
         for t in self._tasks:

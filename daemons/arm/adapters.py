@@ -23,9 +23,28 @@ class DriverPucks:
     unless the safety puck is ACTIVE (thesis A.1.1), as in the driver.
     """
 
+    #: packed torques are kept this far inside the safety puck's TL2 (its E-stop limit)
+    TL2_MARGIN = 0.9
+
     def __init__(self, driver: PuckDriver) -> None:
         self.driver = driver
         self._tau = np.zeros(7)
+        self.saturated = 0  #: cycles in which a motor torque was clipped to the safety limit
+
+    def _within_safety(self, tau: Vector) -> Vector:
+        """Joint torques whose puck torques stay inside TL2 (per motor), as libbarrett clips
+        to the pucks' limits: a command the safety system would answer with an E-stop is
+        saturated instead (the impedance then yields, which is what the arm must do)."""
+        tl2 = self.driver.safety_limits.get("TL2")
+        if not tl2:
+            return tau
+        t = self.driver.transmission
+        pt = t.puck_torques(tau)
+        limit = self.TL2_MARGIN * tl2
+        if np.all(np.abs(pt) <= limit):
+            return tau
+        self.saturated += 1
+        return np.asarray(t.joint_torques_from_puck(np.clip(pt, -limit, limit)), dtype=np.float64)
 
     async def start(self) -> None:
         await self.driver.start()
@@ -34,7 +53,7 @@ class DriverPucks:
         return np.asarray(await self.driver.cycle(self._tau), dtype=np.float64)
 
     async def send_torques(self, tau: Vector) -> None:
-        self._tau = np.asarray(tau, dtype=np.float64)
+        self._tau = self._within_safety(np.asarray(tau, dtype=np.float64))
         if not self.driver.active:
             return
         for frame in make_wam_torques(list(self.driver.transmission.puck_torques(self._tau))):
