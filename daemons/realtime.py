@@ -58,6 +58,7 @@ def arm_config(side: str, scenario: Scenario, ready: dict[str, Any], out: Path, 
         f"telemetry = {json.dumps(str(out / f'{side}.mcap'))}",
         f"candump = {json.dumps(str(out / f'can-{side}.log'))}",
         f"result = {json.dumps(str(out / f'{side}-result.json'))}",
+        "probe_window_s = 0.02", "cycle_timeout_s = 0.0018",
         "[ring]", f"node_id = {node}", f"period_s = {scenario.period_s}", "heartbeat_s = 0.005",
         "[ring.zenoh]", zenoh, "",
     ])
@@ -93,9 +94,9 @@ async def _stop(proc: asyncio.subprocess.Process, timeout: float = 30.0) -> int:
 
 
 async def run_cell(scenario: Scenario, out: Path, *, sink: Any = None) -> dict[str, Any]:
-    """One scenario in real time; returns its summary (also written to ``out``)."""
+    """One scenario in real time; returns its summary (also written to ``out``, which must
+    exist)."""
     sink = sink or sys.stdout
-    out.mkdir(parents=True, exist_ok=True)
     py = sys.executable
     cell = await asyncio.create_subprocess_exec(
         py, "-m", CELL_MODULE, "--scenario", scenario.source, "--truth", str(out / "truth.mcap"),
@@ -141,14 +142,15 @@ def _report(scenario: Scenario, out: Path, codes: Sequence[int]) -> dict[str, An
     if len(results) < 2:
         reason = f"daemon exit codes {list(codes)}"
     left = data.get("/left/cycle")
-    duration = float(left["t"][-1] - left["t"][0]) if left is not None and left["t"].size else 0.0
+    if left is None:
+        raise WamcellError(f"{scenario.name}: the left daemon recorded no cycle ({reason})")
+    duration = float(left["t"][-1] - left["t"][0]) if left["t"].size else 0.0
     summary = summarize(data, scenario, completed=completed, duration_s=duration,
                         loops={s: r["loop"] for s, r in results.items()}, reason=reason)
     summary["mode"] = "realtime"
     summary["checks"] = [vars(c) for c in check(summary, scenario)]
     report.write_summary(out / "summary.json", summary)
-    if left is not None:
-        report.write_plots(out, data, scenario)
+    report.write_plots(out, data, scenario)
     return summary
 
 
@@ -159,6 +161,7 @@ def run_realtime(scenarios: Sequence[Scenario], out: Path) -> int:
         if sc.kind != "cell":
             print(f"{sc.name}: the planar cell has no devices to run in real time; use --sim")
             continue
+        (out / sc.name).mkdir(parents=True, exist_ok=True)
         summary = asyncio.run(run_cell(sc, out / sc.name))
         for side, loop in summary["loop"].items():
             print(f"{sc.name} {side}: cycles={loop['cycles']} missed={loop['missed']} "

@@ -21,7 +21,7 @@ import signal
 import sys
 import time
 from collections.abc import AsyncIterator
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from daemons import logs
@@ -92,7 +92,10 @@ async def run(cfg: ArmConfig) -> Result:
     link: CanLink = await open_can(cfg.can)
     if cfg.candump:
         link = LoggedLink(link, CandumpWriter(cfg.candump, channel=cfg.side))
-    driver = PuckDriver(link, clock, DriverConfig(home=cfg.home) if cfg.home else DriverConfig())
+    puck_cfg = DriverConfig(probe_window_s=cfg.probe_window_s, cycle_timeout_s=cfg.cycle_timeout_s)
+    if cfg.home:
+        puck_cfg = replace(puck_cfg, home=cfg.home)
+    driver = PuckDriver(link, clock, puck_cfg)
     rail = RailDriver(rail_config(cfg, scenario), clock=clock)
     node = make_node(cfg.ring, clock)
     tel = None

@@ -39,8 +39,11 @@ class ArmConfig:
     result: str = ""
     #: RealClock's final spin before each release point, s (ARCHITECTURE "Timing")
     spin_s: float = 0.0003
-    #: give up waiting for the peer's first record after this long, s
-    peer_wait_s: float = 120.0
+    #: enumeration window per puck id, s: libbarrett's 1 ms suits a CAN card; a bus served
+    #: over TCP (socketcand) needs more
+    probe_window_s: float = 0.001
+    #: per-cycle wait for the seven position replies, s
+    cycle_timeout_s: float = 0.0015
     ring: RingConfig = field(default_factory=RingConfig)
 
     @property

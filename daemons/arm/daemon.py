@@ -20,11 +20,12 @@ a safe hold, then idle); SIGHUP reloads the impedance gains after validating the
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -38,6 +39,9 @@ from daemons.systemd import Notifier
 from daemons.telemetry import ARM_CYCLE, TelemetryWriter
 from wamcell.clock import Clock
 from wamcell.errors import ControlError, WamcellError
+
+A = TypeVar("A")
+B = TypeVar("B")
 
 #: the leader raises the trigger this many periods ahead, so the peer sees it in time (A.3)
 TRIGGER_LEAD_CYCLES = 10
@@ -57,6 +61,19 @@ class Estimator:
             qd = (q - self._last[1]) / (t - self._last[0])
         self._last = (t, q.copy())
         return q, qd
+
+
+async def _together(a: Coroutine[Any, Any, A], b: Coroutine[Any, Any, B]) -> tuple[A, B]:
+    """Await two exchanges concurrently; if one fails, the other is cancelled (so no driver is
+    left mid-request when the arm goes safe) and the first error propagates."""
+    ta, tb = asyncio.ensure_future(a), asyncio.ensure_future(b)
+    try:
+        return await ta, await tb
+    except BaseException:
+        for t in (ta, tb):
+            t.cancel()
+        await asyncio.gather(ta, tb, return_exceptions=True)
+        raise
 
 
 class Estimating(Protocol):
@@ -164,8 +181,9 @@ class ArmDaemon:
         if k == 0 or self.status.state in (State.STARTUP, State.RAIL_HOMING):
             self.status = task.start(t)
         self._apply_reload()
-        joints = await self.pucks.read_positions()
-        rail_m = await self.rail.exchange(self._rail_target)
+        # GET P and TPX;PA are independent: both go out at once (ARCHITECTURE steps 1 and 2)
+        joints, rail_m = await _together(self.pucks.read_positions(),
+                                         self.rail.exchange(self._rail_target))
         q, qd = self.estimator.update(t, np.concatenate(([rail_m], joints)))
         if self._schedule is None:
             self._schedule = Schedule(self.scenario, self.law.home_object_pose(q))
