@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from daemons import report
-from daemons.scenario import Scenario
+from daemons.scenario import Scenario, load
 from daemons.summary import check, summarize
 from daemons.telemetry import read
 from wamcell.errors import LinkTimeout, WamcellError
@@ -58,7 +58,8 @@ def arm_config(side: str, scenario: Scenario, ready: dict[str, Any], out: Path, 
         f"telemetry = {json.dumps(str(out / f'{side}.mcap'))}",
         f"candump = {json.dumps(str(out / f'can-{side}.log'))}",
         f"result = {json.dumps(str(out / f'{side}-result.json'))}",
-        "probe_window_s = 0.02", "cycle_timeout_s = 0.0018",
+        "probe_window_s = 0.02", f"cycle_timeout_s = {0.9 * scenario.period_s}",
+        f"rail_timeout_s = {max(0.02, 10 * scenario.period_s)}",
         "[ring]", f"node_id = {node}", f"period_s = {scenario.period_s}", "heartbeat_s = 0.005",
         "[ring.zenoh]", zenoh, "",
     ])
@@ -154,14 +155,24 @@ def _report(scenario: Scenario, out: Path, codes: Sequence[int]) -> dict[str, An
     return summary
 
 
-def run_realtime(scenarios: Sequence[Scenario], out: Path) -> int:
+def at_period(scenario: Scenario, out: Path, period_s: float) -> Scenario:
+    """The scenario run at another control period (a file in ``out`` extending it): a loaded
+    machine may not hold 500 Hz in real time. The peer timeout keeps its 10 periods."""
+    path = out / "scenario.toml"
+    path.write_text(f"extends = {json.dumps(scenario.source)}\nperiod_s = {period_s}\n"
+                    f"[timeline]\npeer_timeout_s = {10 * period_s}\n")
+    return load(path)
+
+
+def run_realtime(scenarios: Sequence[Scenario], out: Path, period_s: float | None = None) -> int:
     """``wamcell run --realtime``: every cell scenario in turn; prints each one's loop statistics."""
     ok = True
-    for sc in scenarios:
-        if sc.kind != "cell":
-            print(f"{sc.name}: the planar cell has no devices to run in real time; use --sim")
+    for given in scenarios:
+        if given.kind != "cell":
+            print(f"{given.name}: the planar cell has no devices to run in real time; use --sim")
             continue
-        (out / sc.name).mkdir(parents=True, exist_ok=True)
+        (out / given.name).mkdir(parents=True, exist_ok=True)
+        sc = given if period_s is None else at_period(given, out / given.name, period_s)
         summary = asyncio.run(run_cell(sc, out / sc.name))
         for side, loop in summary["loop"].items():
             print(f"{sc.name} {side}: cycles={loop['cycles']} missed={loop['missed']} "

@@ -252,6 +252,8 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     ap.add_argument("--out", type=Path, default=Path("wamcell-out"),
                     help="output folder (default %(default)s)")
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ap.add_argument("--period", type=float, metavar="S",
+                    help="--realtime only: control period, s (default: the scenario's, 0.002)")
     ap.add_argument("--devices", choices=("emulated", "direct"), default="emulated",
                     help="--sim only: the arms' pucks on emulated CAN buses (default), or the "
                          "daemons reading the plant directly")
@@ -269,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.realtime:
             from daemons.realtime import run_realtime
 
-            return run_realtime(scenarios, args.out)
+            return run_realtime(scenarios, args.out, args.period)
         outcomes: list[Outcome] = []
         done: dict[str, dict[str, Any]] = {}
         for sc in scenarios:

@@ -44,6 +44,8 @@ class ArmConfig:
     probe_window_s: float = 0.001
     #: per-cycle wait for the seven position replies, s
     cycle_timeout_s: float = 0.0015
+    #: per-cycle wait for the Galil's TPX;PA reply, s
+    rail_timeout_s: float = 0.02
     ring: RingConfig = field(default_factory=RingConfig)
 
     @property
