@@ -38,11 +38,13 @@ from daemons.states import State
 from daemons.systemd import Notifier
 from daemons.telemetry import ARM_CYCLE, TelemetryWriter
 from wamcell.clock import Clock
-from wamcell.errors import ControlError, WamcellError
+from wamcell.errors import ControlError, LinkTimeout, WamcellError
 
 A = TypeVar("A")
 B = TypeVar("B")
 
+#: consecutive late rail replies ridden through before the timeout is a fault
+RAIL_TIMEOUTS_ALLOWED = 5
 #: the leader raises the trigger this many periods ahead, so the peer sees it in time (A.3)
 TRIGGER_LEAD_CYCLES = 10
 
@@ -113,6 +115,9 @@ class ArmDaemon:
         self._rail_target = scenario.rail.initial_m
         self._last_desired: DesiredMotion | None = None
         self._schedule: Schedule | None = None
+        self._rail_last: float | None = None
+        self._rail_late = 0
+        self.rail_timeouts = 0  #: TPX;PA replies that came too late (ridden through)
         self.topic = f"/{side}/cycle"
         if telemetry is not None:
             telemetry.channel(self.topic, ARM_CYCLE)
@@ -182,8 +187,7 @@ class ArmDaemon:
             self.status = task.start(t)
         self._apply_reload()
         # GET P and TPX;PA are independent: both go out at once (ARCHITECTURE steps 1 and 2)
-        joints, rail_m = await _together(self.pucks.read_positions(),
-                                         self.rail.exchange(self._rail_target))
+        joints, rail_m = await _together(self.pucks.read_positions(), self._rail_exchange())
         q, qd = self.estimator.update(t, np.concatenate(([rail_m], joints)))
         if self._schedule is None:
             self._schedule = Schedule(self.scenario, self.law.home_object_pose(q))
@@ -208,6 +212,22 @@ class ArmDaemon:
             self.side, k, t, self.status.state, tuple(out.tool.ravel()), tuple(own_pose.ravel()),
             self._trigger_at if self.leader else None, twist=tuple(own_twist)))
         self._record(tick, q, qd, out, rail_m=rail_m, peer_age=peer.age_s if peer else float("inf"))
+
+    async def _rail_exchange(self) -> float:
+        """TPX;PA; a late reply is ridden through on the last position (the rail is a stiff
+        position servo: one stale sample is harmless), up to ``RAIL_TIMEOUTS_ALLOWED`` in a
+        row -- the driver reconnects meanwhile -- then the timeout is a fault."""
+        try:
+            rail_m = await self.rail.exchange(self._rail_target)
+        except LinkTimeout:
+            self.rail_timeouts += 1
+            self._rail_late += 1
+            if self._rail_late > RAIL_TIMEOUTS_ALLOWED or self._rail_last is None:
+                raise
+            return self._rail_last
+        self._rail_late = 0
+        self._rail_last = rail_m
+        return rail_m
 
     def _maybe_trigger(self, t: float, peer: PeerView | None) -> None:
         """The leader raises the shared trigger once both arms have waited ``settle_s``."""

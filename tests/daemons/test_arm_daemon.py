@@ -45,15 +45,18 @@ class FakePucks:
 
 
 class FakeRail:
-    def __init__(self) -> None:
+    def __init__(self, late: set[int] | None = None) -> None:
         self.targets: list[float] = []
         self.stopped = False
+        self.late = late or set()  # exchange numbers whose reply comes too late
 
     async def start(self) -> None:
         await asyncio.sleep(0.1)
 
     async def exchange(self, target_m: float) -> float:
         self.targets.append(target_m)
+        if len(self.targets) in self.late:
+            raise LinkTimeout("no reply to TPX;PA within 0.02 s")
         return 1.8725
 
     async def stop(self) -> None:
@@ -222,3 +225,21 @@ def test_gains_reload_on_sighup_only_when_valid() -> None:
         return cell
 
     run_sim(main())
+
+
+def test_late_rail_replies_are_ridden_through_then_fault() -> None:
+    sc = _short()
+
+    async def main() -> tuple[Cell, Result, Result]:
+        cell = _cell(SimClock(), sc)
+        cell.left.rail = FakeRail(late={50, 51, 52, *range(300, 310)})
+        right_task = asyncio.ensure_future(cell.right.run())
+        left = await cell.left.run()
+        assert cell.right.status.state != State.IDLE  # it holds for an operator ...
+        cell.right.request_stop()  # ... who stops it
+        return cell, left, await right_task
+
+    cell, left, right = run_sim(main())
+    assert cell.left.rail_timeouts == 9  # 3 ridden through, then 6 in a row: the 6th faults
+    assert left.state == State.FAULT and "TPX;PA" in left.reason
+    assert right.state == State.IDLE
