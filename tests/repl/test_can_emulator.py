@@ -70,7 +70,8 @@ async def test_start_up_by_hand_like_libbarrett(cell: Cell) -> None:
     assert await cell.run("enumerate") == 0
     rows = {line.split()[0]: line for line in cell.out()[1:-1]}
     assert set(rows) == {*(f"puck{n}" for n in range(1, 8)), "ft", "safety"}
-    assert rows["puck4"].endswith("monitor") and rows["safety"].endswith("safety VERS 61+")
+    assert re.search(r"monitor\s+[0-9.]+ ms", rows["puck4"])
+    assert re.search(r"safety VERS 61\+\s+[0-9.]+ ms", rows["safety"])
     assert await cell.run("shift-idle", "wake", "get safety MODE", "set g4 MODE IDLE", "get 4 IPNM",
                           "get 7 POLES", "set safety ZERO 1", "get g4 P", "get ft FT") == 0
     out = cell.out()

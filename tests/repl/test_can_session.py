@@ -58,12 +58,13 @@ async def rig() -> AsyncIterator[Rig]:
 async def test_enumerate_lists_nodes_with_firmware_tables(rig: Rig) -> None:
     assert await rig.run("enumerate") == 0
     out = rig.out()
-    assert out[0].split() == ["node", "ROLE", "STAT", "VERS", "table"]
+    assert out[0].split() == ["node", "ROLE", "STAT", "VERS", "table", "STAT", "reply"]
     rows = {line.split()[0]: line for line in out[1:-1]}
     assert set(rows) == {f"puck{n}" for n in range(1, 8)} | {"ft", "safety"}
-    assert "0 (RESET)" in rows["puck1"] and rows["puck1"].endswith("monitor")
-    assert "SAFETY" in rows["safety"] and rows["safety"].endswith("safety VERS 61+")
-    assert re.fullmatch(r"9 node\(s\) in [0-9.]+ ms", out[-1])
+    assert "0 (RESET)" in rows["puck1"] and re.search(r"monitor\s+[0-9.]+ ms( \*)?$", rows["puck1"])
+    assert "SAFETY" in rows["safety"] and re.search(r"safety VERS 61\+\s+[0-9.]+ ms", rows["safety"])
+    assert re.fullmatch(r"9 node\(s\) in [0-9.]+ ms( \(\* later than libbarrett's 1 ms probe window\))?",
+                        out[-1])
     assert rig.session.present == {1, 2, 3, 4, 5, 6, 7, 8, 10}
 
 
@@ -174,3 +175,9 @@ async def test_nodes_and_timeout(rig: Rig) -> None:
 
 def test_frames_are_values() -> None:
     assert str(CanFrame(0x404, b"\x30")) == "404#30"
+
+
+async def test_group_request_names_members_whose_table_lacks_the_property(rig: Rig) -> None:
+    await rig.run("get 3 CTS")  # puck 3 is in monitor: its table is known now
+    assert await rig.run("get g4 P") == 1
+    assert "property 'P' is not in the table of puck3 (monitor) (group 4)" in rig.rec.text("err")[0]

@@ -55,3 +55,24 @@ def test_completer_adapter_replaces_the_word_being_typed() -> None:
     assert [(c.text, c.start_position) for c in got] == [("STAT", -2)]
     got = list(completer.get_completions(Document("he"), CompleteEvent(completion_requested=True)))
     assert [c.text for c in got] == ["help"]
+
+
+async def test_console_output_writes_at_once_without_a_prompt_and_batches_under_one() -> None:
+    import io
+
+    from wamcell.repl.console import ConsoleOutput
+
+    buf = io.StringIO()
+    console = ConsoleOutput(buf, interval=0.01)
+    out = console.output()
+    out.line("one")
+    out.error("two")
+    assert buf.getvalue() == "one\ntwo\n"
+    prompting = [True]
+    console.prompting = lambda: prompting[0]
+    out.line("three")
+    out.line("four")
+    assert buf.getvalue() == "one\ntwo\n"  # held while the prompt is up
+    prompting[0] = False
+    console.drain()  # before the next prompt (or when the batch timer fires)
+    assert buf.getvalue() == "one\ntwo\nthree\nfour\n"

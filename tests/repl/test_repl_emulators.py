@@ -83,7 +83,8 @@ async def test_puck_script_against_the_emulator(puck_emulator: Running, tmp_path
     block = out[out.index("> enumerate") + 2:out.index("> get safety MODE") - 1]
     rows = {line.split()[0]: line for line in block}
     assert set(rows) == {*(f"puck{n}" for n in range(1, 8)), "ft", "safety"}
-    assert rows["safety"].endswith("safety VERS 61+") and rows["puck1"].endswith("monitor")
+    assert re.search(r"safety VERS 61\+\s+[0-9.]+ ms", rows["safety"])
+    assert re.search(r"monitor\s+[0-9.]+ ms", rows["puck1"])
     assert any(re.match(r"safety\s+MODE = 0 \(ESTOP\)\s+[0-9.]+ ms", line) for line in out)
     assert "shift-idle: safety MODE now IDLE" in out
     woke = [line for line in out if re.match(r"puck\d\s+2 \(READY\)\s+VERS \d+\s+motor VERS", line)]

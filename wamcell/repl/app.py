@@ -30,7 +30,7 @@ from typing import NoReturn
 
 from wamcell.errors import ConfigError, LinkError, WamcellError
 from wamcell.repl.can_session import CanOptions, CanSession
-from wamcell.repl.console import open_history, run_console, run_script
+from wamcell.repl.console import ConsoleOutput, open_history, run_console, run_script
 from wamcell.repl.control import ControlClient, add_emulator_commands
 from wamcell.repl.emulate import EMULATORS, start_emulator
 from wamcell.repl.galil_session import GalilSession
@@ -75,8 +75,8 @@ def build_parser() -> _Parser:
                    help="with --emulate: one more argument for the emulator (e.g. --emulator-arg=--hand)")
     p.add_argument("--control", metavar="URL", help="the emulator's control port, tcp://127.0.0.1:PORT")
     p.add_argument("--timeout", type=_ms, default=1.0, metavar="MS", help="reply timeout (default 1000)")
-    p.add_argument("--probe", type=_ms, default=0.05, metavar="MS",
-                   help="CAN: how long 'enumerate' listens for STAT replies (default 50)")
+    p.add_argument("--probe", type=_ms, default=0.25, metavar="MS",
+                   help="CAN: how long 'enumerate' listens for STAT replies (default 250)")
     p.add_argument("--wake-settle", type=_ms, default=1.0, metavar="MS",
                    help="CAN: wait after waking pucks before checking them (default 1000, libbarrett's)")
     p.add_argument("--sniff", action="store_true", help="CAN: start with live sniffing on")
@@ -146,7 +146,8 @@ async def _until_signalled(args: Args) -> int:
 
 async def run(args: Args, out: Output | None = None) -> int:
     """Open everything ``args`` names, run the console or the script, close everything."""
-    out = out or stdio_output()
+    console = ConsoleOutput() if args.script is None and out is None else None
+    out = out or (console.output() if console is not None else stdio_output())
     async with AsyncExitStack() as stack:
         url, control_url = args.url, args.control
         kind = None
@@ -167,7 +168,7 @@ async def run(args: Args, out: Output | None = None) -> int:
             lines = sys.stdin.readlines() if args.script == "-" else _read(args.script)
             return await run_script(shell, lines, args.script)
         path = None if args.no_history else Path(args.history) if args.history else default_history()
-        return await run_console(shell, open_history(path))
+        return await run_console(shell, open_history(path), console)
     raise AssertionError("unreachable")  # pragma: no cover - the context manager returns
 
 

@@ -95,14 +95,18 @@ class NodeInfo:
 def group_table(group: int, known: dict[int, NodeInfo], prop: str) -> PropertyTable:
     """The table for a group request naming ``prop``: its known members' tables, which must
     give ``prop`` the same id (libbarrett checks the same), or the modern motor table."""
-    tables = [known[n].table() for n in GROUP_MEMBERS.get(group, ()) if n in known and known[n].complete]
-    if not tables:
+    nodes = [n for n in GROUP_MEMBERS.get(group, ()) if n in known and known[n].complete]
+    if not nodes:
         return MOTOR
-    ids = {t.id_of(prop) if prop in t else None for t in tables}
-    if len(ids) != 1 or None in ids:
-        labels = ", ".join(sorted({t.label for t in tables}))
-        raise ProtocolError(f"members of group {group} disagree on property {prop!r} ({labels})")
-    return tables[0]
+    tables = {n: known[n].table() for n in nodes}
+    lacking = [n for n, t in tables.items() if prop not in t]
+    if lacking:
+        who = ", ".join(f"{node_name(n)} ({tables[n].label})" for n in lacking)
+        raise ProtocolError(f"property {prop!r} is not in the table of {who} (group {group})")
+    if len({t.id_of(prop) for t in tables.values()}) != 1:
+        labels = ", ".join(sorted({t.label for t in tables.values()}))
+        raise ProtocolError(f"members of group {group} give property {prop!r} different ids ({labels})")
+    return next(iter(tables.values()))
 
 
 def table_for(target: Target, known: dict[int, NodeInfo], prop: str) -> PropertyTable:

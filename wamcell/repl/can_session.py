@@ -40,6 +40,8 @@ from wamcell.repl.sniff import SniffFilter
 
 #: feedback groups a puck may answer on (reference §1.4)
 FEEDBACK = frozenset({3, 6, 7, 10, 11, 12})
+#: how long libbarrett's enumeration waits for each STAT probe, ms (reference §4.2)
+LIBBARRETT_PROBE_MS = 1.0
 #: F/T properties answered by sensor frames instead of a group-6 reply (reference §3.3)
 FT_FRAMES = {"FT": (Group.FT_FORCE, Group.FT_TORQUE), "A": (Group.FT_ACCEL,)}
 
@@ -50,7 +52,7 @@ class CanOptions:
     §4.3): replies within 1 s, 10 ms between wake commands, 1 s for pucks to come up."""
 
     timeout: float = 1.0
-    probe_window: float = 0.05
+    probe_window: float = 0.25
     wake_spacing: float = 0.01
     wake_settle: float = 1.0
     sniff: bool = False
@@ -281,24 +283,36 @@ class CanSession:
             self.out.line(f"(no reply within {self.options.timeout * 1000:.0f} ms)")
 
     async def _enumerate(self, args: list[str]) -> None:
+        """GET STAT to every id 1..31 at once, then ROLE and VERS of whoever answered.
+
+        libbarrett gives each probe 1 ms (reference §4.2); over socketcand and on a loaded
+        host a reply takes longer, so the console listens for ``probe_window`` and shows
+        each reply's delay, starring those libbarrett's 1 ms window would have missed.
+        """
         start = time.perf_counter()
         probes = [puck.make_get(n, STAT) for n in range(1, 32)]
         stat_ids = {puck.from_puck(n, Group.OTHER) for n in range(1, 32)}
         replies = await self.monitor.request(
             probes, lambda f: f.can_id in stat_ids and f.data[:1] == b"\x85", None, self.options.probe_window)
-        found = sorted({split_id(r.frame.can_id).sender for r in replies})
+        first: dict[int, Reply] = {}
+        for r in replies:
+            first.setdefault(split_id(r.frame.can_id).sender, r)
+        found = sorted(first)
         self.known.clear()
         self.present = set(found)
-        stats = {split_id(r.frame.can_id).sender: puck.parse_reply(r.frame).value for r in replies}
         for node in found:
-            await self._read_info(node, stats[node])
-        self.out.line(f"{'node':<8}{'ROLE':<27}{'STAT':<11}{'VERS':>5}  table")
+            await self._read_info(node, puck.parse_reply(first[node].frame).value)
+        self.out.line(f"{'node':<8}{'ROLE':<27}{'STAT':<11}{'VERS':>5}  {'table':<18}STAT reply")
         for node in found:
-            info = self.known[node]
+            info, ms = self.known[node], first[node].ms
             t = info.table()
+            late = " *" if ms > LIBBARRETT_PROBE_MS else ""
             self.out.line(f"{node_name(node):<8}{value_text(t, 'ROLE', info.role or 0):<27}"
-                          f"{value_text(t, 'STAT', info.stat or 0):<11}{info.vers:>5}  {t.label}")
-        self.out.line(f"{len(found)} node(s) in {(time.perf_counter() - start) * 1000:.1f} ms")
+                          f"{value_text(t, 'STAT', info.stat or 0):<11}{info.vers:>5}  {t.label:<18}"
+                          f"{ms:7.2f} ms{late}")
+        late_note = " (* later than libbarrett's 1 ms probe window)" if any(
+            r.ms > LIBBARRETT_PROBE_MS for r in first.values()) else ""
+        self.out.line(f"{len(found)} node(s) in {(time.perf_counter() - start) * 1000:.1f} ms{late_note}")
 
     async def _wake(self, args: list[str]) -> None:
         if args:

@@ -2,8 +2,8 @@
 
 Console: input history in a file (up-arrow, Ctrl-R), Tab completion of commands and of
 their arguments (property names for the node being addressed, node ids, choices), and
-``patch_stdout`` so that live traffic printed by background tasks appears above the prompt
-and never through the line being typed. Ctrl-C clears the line at the prompt and cancels a
+:class:`ConsoleOutput`, so that live traffic printed by background tasks appears above the
+prompt and never through the line being typed. Ctrl-C clears the line at the prompt and cancels a
 command that is running; Ctrl-D or ``quit`` leaves.
 
 Script: the same lines without a terminal. Each command is echoed as ``> line`` before its
@@ -17,17 +17,20 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import signal
-from collections.abc import Iterable, Iterator
+import sys
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import TextIO
 
 from prompt_toolkit import PromptSession
+from prompt_toolkit.application import run_in_terminal
 from prompt_toolkit.completion import CompleteEvent, Completer, Completion
 from prompt_toolkit.document import Document
 from prompt_toolkit.history import FileHistory, History, InMemoryHistory
 from prompt_toolkit.patch_stdout import patch_stdout
 
 from wamcell.repl.language import complete, is_comment
-from wamcell.repl.shell import Shell
+from wamcell.repl.shell import Output, Shell
 
 
 class TableCompleter(Completer):
@@ -44,6 +47,64 @@ class TableCompleter(Completer):
             yield Completion(candidate, start_position=-len(word))
 
 
+class ConsoleOutput:
+    """Where the console's lines go, so that they never garble the prompt.
+
+    While a command runs there is no prompt: lines are written straight to the terminal,
+    in order. While the prompt is up (live traffic arriving as the user types), lines are
+    collected for ``interval`` s and printed above the prompt in one go with prompt_toolkit's
+    ``run_in_terminal``, which hides the prompt, prints, and draws it again with the text
+    being typed intact. :meth:`drain` empties the buffer before each prompt is shown.
+    """
+
+    def __init__(self, stream: TextIO | None = None, interval: float = 0.05) -> None:
+        self._stream = stream if stream is not None else sys.__stdout__
+        self.interval = interval
+        self.prompting: Callable[[], bool] = lambda: False
+        self._pending: list[str] = []
+        self._handle: asyncio.TimerHandle | None = None
+        self._printing: set[asyncio.Future[None]] = set()
+
+    def output(self) -> Output:
+        return Output(self._push, self._push)
+
+    def _push(self, text: str) -> None:
+        self._pending.append(text)
+        if not self.prompting():
+            self.drain()
+        elif self._handle is None:
+            self._handle = asyncio.get_running_loop().call_later(self.interval, self._above_prompt)
+
+    def _above_prompt(self) -> None:
+        self._handle = None
+        text = self._take()
+        if text and self.prompting():
+            fut = asyncio.ensure_future(run_in_terminal(lambda: self._write(text)))
+            self._printing.add(fut)
+            fut.add_done_callback(self._printing.discard)
+        elif text:
+            self._write(text)
+
+    def drain(self) -> None:
+        """Write what is pending now (no prompt is being shown)."""
+        if self._handle is not None:
+            self._handle.cancel()
+            self._handle = None
+        text = self._take()
+        if text:
+            self._write(text)
+
+    def _take(self) -> str:
+        text = "".join(f"{t}\n" for t in self._pending)
+        self._pending.clear()
+        return text
+
+    def _write(self, text: str) -> None:
+        if self._stream is not None:
+            self._stream.write(text)
+            self._stream.flush()
+
+
 def open_history(path: Path | None) -> History:
     """File history at ``path`` (its folder is created), or in memory when ``None``."""
     if path is None:
@@ -52,14 +113,22 @@ def open_history(path: Path | None) -> History:
     return FileHistory(str(path))
 
 
-async def run_console(shell: Shell, history: History) -> int:
-    """Prompt, run, repeat until ``quit``/Ctrl-D or a closed link. Returns the exit status."""
+async def run_console(shell: Shell, history: History, console: ConsoleOutput | None = None) -> int:
+    """Prompt, run, repeat until ``quit``/Ctrl-D or a closed link. Returns the exit status.
+
+    ``console`` is the output the session writes to (it learns when the prompt is up); stray
+    writes to stdout by other code are kept off the prompt by ``patch_stdout``.
+    """
     prompt: PromptSession[str] = PromptSession(
         history=history, completer=TableCompleter(shell), complete_while_typing=False
     )
+    if console is not None:
+        console.prompting = lambda: prompt.app.is_running
     loop = asyncio.get_running_loop()
     with patch_stdout(raw=True), _sigint_cancels(loop, shell):
         while not shell.finished:
+            if console is not None:
+                console.drain()
             try:
                 line = await prompt.prompt_async(shell.session.prompt)
             except KeyboardInterrupt:
@@ -68,6 +137,8 @@ async def run_console(shell: Shell, history: History) -> int:
                 break
             if not is_comment(line):
                 await shell.run_line(line)
+    if console is not None:
+        console.drain()
     return 1 if shell.link_lost else 0
 
 
