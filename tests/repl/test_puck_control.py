@@ -93,6 +93,7 @@ async def test_state_is_summarised() -> None:
     assert out[0].startswith("safety  MODE IDLE (test), pendant auto")
     assert out[2] == "q       +0.0000 -2.0000 +0.0000 +3.1300 +0.0000 +0.0000 +0.0000  rad"
     assert out[3] == "puck1   READY VERS 201 mode IDLE P 5 torque 0"
+    assert out[4] == "wire    3 cycles, utilisation last 40.00 %, max 50.00 %"
     assert out[-1] == "faults  0 active"
 
 

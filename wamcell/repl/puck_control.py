@@ -153,13 +153,17 @@ def state_lines(state: Mapping[str, Any]) -> list[str]:
         lines.append(f"{node_name(int(p.get('node', 0))):<8}{p.get('stat')} VERS {p.get('vers')}{extra}")
     wire = state.get("wire", {})
     if wire:
-        lines.append(f"wire    {wire.get('cycles')} cycles, utilisation last {wire.get('last_utilisation')}, "
-                     f"max {wire.get('max_utilisation')}")
+        last, peak = _percent(wire.get("last_utilisation")), _percent(wire.get("max_utilisation"))
+        lines.append(f"wire    {wire.get('cycles')} cycles, utilisation last {last}, max {peak}")
     stats = state.get("stats", {})
     if stats:
         lines.append("stats   " + " ".join(f"{k}={v}" for k, v in stats.items()))
     lines.append(f"faults  {len(state.get('faults', []))} active")
     return lines
+
+
+def _percent(value: object) -> str:
+    return f"{100 * value:.2f} %" if isinstance(value, int | float) else str(value)
 
 
 def add_puck_commands(table: CommandTable, control: PuckControl, out: Output,
