@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from wamcell.protocols import puck
 from wamcell.protocols.frame import CanFrame
-from wamcell.protocols.puck.dbc import SHIPPED, check_shipped, generate_dbc, tables
+from wamcell.protocols.puck.dbc import SHIPPED, check_shipped, generate_dbc, messages, tables
 from wamcell.protocols.puck.properties import Kind
 
 
@@ -37,10 +37,13 @@ def test_shipped_file_is_the_generated_one() -> None:
 
 
 def test_other_firmware_changes_the_ids() -> None:
-    old = cantools.database.load_string(generate_dbc(motor_vers=170), "dbc")
-    reply = old.get_message_by_name("PUCK1_REPLY")
-    assert "ITOR" in [s.name for s in reply.signals] and "IHIT" not in [s.name for s in reply.signals]
+    def reply_signals(vers: int) -> list[str]:
+        reply = next(m for m in messages(motor_vers=vers) if m.name == "PUCK1_REPLY")
+        return [s.name for s in reply.signals]
+
+    assert "ITOR" in reply_signals(170) and "IHIT" not in reply_signals(170)
     assert "IHIT" in [s.name for s in db().get_message_by_name("PUCK1_REPLY").signals]
+    assert "(motor VERS 170, safety VERS 61)" in generate_dbc(motor_vers=170)
 
 
 def test_reference_vectors() -> None:
