@@ -65,9 +65,13 @@ def default_history() -> Path:
 
 def build_parser() -> _Parser:
     p = _Parser(prog="wamcell repl", description="interactive protocol console for a WAM CAN bus or a Galil",
-                epilog="exit status: 0 all commands succeeded, 1 a script command failed or the link "
+                formatter_class=argparse.RawDescriptionHelpFormatter,
+                epilog="URL, CAN:   socketcand://127.0.0.1:29536/can0  socketcan://can0  virtual://NAME\n"
+                       "URL, Galil: tcp://HOST:PORT  serial:///dev/ttyUSB0  pty://PATH  /dev/galilpci0\n"
+                       "Type 'help' in the console for its commands.\n\n"
+                       "exit status: 0 all commands succeeded, 1 a script command failed or the link\n"
                        "closed, 2 bad usage or the URL could not be opened")
-    p.add_argument("url", nargs="?", help="CAN or Galil URL (see 'wamcell repl --help')")
+    p.add_argument("url", nargs="?", help="the CAN bus or Galil to attach to (forms below)")
     p.add_argument("--emulate", choices=sorted(EMULATORS), help="start our emulator and attach to it")
     p.add_argument("--script", metavar="FILE",
                    help="run the commands in FILE ('-' = stdin) without a terminal")
