@@ -5,9 +5,12 @@ alive. It knows nothing of the record layout: :class:`shm_ring.node.RingNode` en
 and keeps the slots. Two backends exist: :mod:`shm_ring.memory` (loop-native, deterministic,
 for simulated time) and :mod:`shm_ring.zenoh_backend` (zenoh SHM on one host, TCP across).
 
-Threading contract: a backend calls its :class:`RingSink` only on the event-loop thread that
-called :meth:`RingBackend.open` (a backend with its own threads bridges with
-``loop.call_soon_threadsafe``), and never after :meth:`RingBackend.close` returned.
+Threading contract: a backend may call :meth:`RingSink.on_record` on its own receive thread
+(zenoh's callback thread), straight away: the sink stores the record there so that it is
+readable without waiting for the event loop, and bridges the rest to the loop itself (see
+:mod:`shm_ring.node`, "Threading"). :meth:`RingSink.on_liveliness` is called only on the
+event-loop thread that called :meth:`RingBackend.open` (a backend with its own threads bridges
+with ``loop.call_soon_threadsafe``). Neither is called after :meth:`RingBackend.close` returned.
 """
 
 from __future__ import annotations
@@ -19,7 +22,11 @@ class RingSink(Protocol):
     """What a backend delivers to (implemented by ``RingNode``)."""
 
     def on_record(self, node_id: int, data: bytes, via_shm: bool) -> None:
-        """Bytes published on slot ``node_id`` arrived (``via_shm``: through shared memory)."""
+        """Bytes published on slot ``node_id`` arrived (``via_shm``: through shared memory).
+
+        Any thread (the backend's receive thread or the loop's); ``data`` must stay valid
+        after the call returns (a copy, not a view of a transport buffer).
+        """
         ...
 
     def on_liveliness(self, node_id: int, alive: bool) -> None:

@@ -57,7 +57,7 @@ class ZenohConfig:
     shm_pool_bytes: int = 64 * 1024
     lease_s: float = 1.0
     express: bool = True
-    lowlatency: bool = False
+    lowlatency: bool = True
     open_timeout_s: float = 5.0
     key_prefix: str = "wamcell/ring"
     clean_stale_shm: bool = True

@@ -9,34 +9,71 @@ Use once per control cycle (ARCHITECTURE "One control cycle", step 4)::
             peer = ring.require(1)                  # newest record; PeerError if stale/dead
             if ring.fired(cycle): ...               # the A.3 trigger took effect this cycle
 
-Everything runs on the event-loop thread; backends deliver there. Time comes from the node's
-:class:`~wamcell.clock.Clock`, so on simulated time the whole node is deterministic.
+Threading. The node is used from the event-loop thread, with one exception that exists for
+latency: :meth:`RingNode.on_record` may be called on the transport's receive thread (zenoh's
+callback thread). There it decodes the record and stores it into the peer's slot at once —
+one reference assignment of an immutable :class:`~shm_ring.slots.Arrival`, under a receive
+lock so that one writer at a time compares sequence numbers, and atomic for the loop thread
+under the GIL — so the record is readable by :meth:`slot`/:meth:`require` (the control cycle's
+poll) without waiting for the event loop to run. Only the rest (counters, listeners, offset
+samples, loss checks, waking waiters) is handed to the loop with ``call_soon_threadsafe``.
+Called on the loop thread (the in-memory transport), all of it runs inline, so on simulated
+time the whole node stays deterministic. A threaded transport needs a clock whose ``now()``
+may be called from any thread (``RealClock``).
 
-Staleness is measured on this node's clock from a record's *arrival*; the writer's
-``timestamp`` is carried for the reader's information (write->visible latency when both share
-a clock, as on one host). A record counts as new only with a higher ``seq`` of the same
-``incarnation``; a new incarnation means the peer restarted.
+Staleness is measured on this node's clock from a record's *arrival*: the moment it was stored
+in the slot, readable. The writer's ``timestamp`` is carried for the reader's information
+(write->visible latency when both share a clock, as on one host). A record counts as new only
+with a higher ``seq`` of the same ``incarnation``; a new incarnation means the peer restarted.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import enum
 import secrets
+import threading
 from collections.abc import Callable, Mapping
 from types import TracebackType
+from typing import NamedTuple
 
 from shm_ring import trigger as trig
 from shm_ring.backend import RingBackend
 from shm_ring.config import RingConfig
 from shm_ring.record import ArmState, RingRecord, TriggerWire, decode, encode
-from shm_ring.slots import PeerLoss, RingStats, Slot, SlotView
+from shm_ring.slots import Arrival, PeerLoss, RingStats, Slot, SlotView
 from wamcell.clock import Clock
 from wamcell.errors import LinkError, LinkTimeout, PeerError, ProtocolError
 
 
+class _Rx(enum.Enum):
+    """What the receive path made of one arrival (settled on the loop thread)."""
+
+    NEW = "new"              # stored: newer seq of the same incarnation, or the first record
+    RESTART = "restart"      # stored: a new incarnation of the peer
+    DUPLICATE = "duplicate"  # not stored: seq not above the slot's
+    MALFORMED = "malformed"  # not stored: the slot's error is set (if it is a peer slot)
+    OWN_SLOT = "own_slot"    # another node writes this node's slot
+    FOREIGN = "foreign"      # a slot that is not a peer of this node
+
+
+class _Outcome(NamedTuple):
+    """One arrival as the receive path left it: ``received_at`` and ``gap`` (seq numbers
+    skipped) mean something only for a stored record (``NEW``/``RESTART``)."""
+
+    kind: _Rx
+    record: RingRecord | None = None
+    received_at: float = 0.0
+    gap: int = 0
+
+
 class RingNode:
-    """One node of the replicated memory (see module doc). Not thread-safe: loop thread only."""
+    """One node of the replicated memory (see module doc).
+
+    Loop thread only, except :meth:`on_record` (any one thread at a time per call; see the
+    module doc).
+    """
 
     def __init__(self, config: RingConfig, backend: RingBackend, clock: Clock,
                  *, incarnation: int | None = None) -> None:
@@ -59,6 +96,9 @@ class RingNode:
         #: The transport error of the last failed heartbeat, if any.
         self.last_heartbeat_error: LinkError | None = None
         self._listeners: list[Callable[[RingRecord, float], None]] = []
+        self._rx_lock = threading.Lock()
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._loop_thread: int | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -68,9 +108,10 @@ class RingNode:
 
     async def open(self) -> None:
         """Join the ring and start the staleness watchdog (and heartbeat)."""
+        self._loop, self._loop_thread = asyncio.get_running_loop(), threading.get_ident()
         await self._backend.open(self.node_id, self)
         self._open = True
-        self._watchdog = asyncio.get_running_loop().create_task(self._watch(), name="ring-watchdog")
+        self._watchdog = self._loop.create_task(self._watch(), name="ring-watchdog")
 
     async def close(self) -> None:
         """Leave the ring; peers see this node's liveliness drop. Idempotent."""
@@ -151,8 +192,9 @@ class RingNode:
         """Whether every peer's newest record carries the trigger this node holds."""
         if self._trigger is None:
             return False
-        return all(s.record is not None and (s.record.trigger.trigger_id, s.record.trigger.origin)
-                   == self._trigger.key for s in self._slots.values())
+        key = self._trigger.key
+        return all((r := s.record) is not None and (r.trigger.trigger_id, r.trigger.origin) == key
+                   for s in self._slots.values())
 
     def cycle_offset(self, node_id: int) -> float | None:
         """Estimated cycles by which ``node_id``'s counter is ahead of this node's.
@@ -160,16 +202,18 @@ class RingNode:
         Symmetric (latency cancelled) once the peer's records report its estimate of us.
         """
         s = self._slot(node_id)
-        theirs = None if s.record is None else dict(s.record.offsets).get(self.node_id)
+        rec = s.record
+        theirs = None if rec is None else dict(rec.offsets).get(self.node_id)
         return trig.symmetric_offset(s.offset.value, theirs)
 
     def slot(self, node_id: int) -> SlotView:
         """The peer slot ``node_id`` as of now."""
         s = self._slot(node_id)
+        latest = s.latest  # one read: record, arrival time and error belong together
         now = self.clock.now()
-        age = None if s.received_at is None else now - s.received_at
+        age = None if latest.received_at is None else now - latest.received_at
         stale = age is None or age > self.config.stale_after_s
-        return SlotView(node_id, s.record, s.received_at, age, stale, s.alive, s.error)
+        return SlotView(node_id, latest.record, latest.received_at, age, stale, s.alive, latest.error)
 
     def require(self, node_id: int) -> RingRecord:
         """The newest record of peer ``node_id``, fit to cooperate on.
@@ -230,9 +274,17 @@ class RingNode:
     async def wait_record(self, node_id: int, after_seq: int, timeout: float) -> RingRecord:
         """The first record of ``node_id`` with ``seq > after_seq`` (``LinkTimeout`` if none)."""
         s = self._slot(node_id)
-        await self.wait_until(lambda: s.record is not None and s.record.seq > after_seq, timeout)
-        assert s.record is not None
-        return s.record
+        found: list[RingRecord] = []
+
+        def newer() -> bool:
+            rec = s.record
+            if rec is not None and rec.seq > after_seq:
+                found.append(rec)
+                return True
+            return False
+
+        await self.wait_until(newer, timeout)
+        return found[-1]
 
     async def wait_peer_lost(self, timeout: float, node_id: int | None = None) -> PeerLoss:
         """The loss of a peer (``node_id``, or any) that is lost now; waits for one if none is.
@@ -251,29 +303,72 @@ class RingNode:
         assert loss is not None
         return loss
 
-    # -- RingSink (called by the backend on the loop thread) ---------------------------------
+    # -- RingSink ----------------------------------------------------------------------------
 
     def on_record(self, node_id: int, data: bytes, via_shm: bool) -> None:
+        """Bytes arrived on slot ``node_id``: decode and store them now, settle on the loop.
+
+        May run on the transport's receive thread (module doc, "Threading"): the record is
+        readable from the slot when this returns; counters and listeners follow on the loop.
+        """
         if not self._open:
             return
-        self.stats.received += 1
-        self.stats.received_shm += via_shm
+        record: RingRecord | None = None
+        error: ProtocolError | None = None
         try:
             record = decode(data)
             if record.node_id != node_id:
                 raise ProtocolError(f"ring: record on slot {node_id} claims node {record.node_id}")
         except ProtocolError as e:
-            self.stats.malformed += 1
-            if node_id in self._slots:
-                self._slots[node_id].error = e
-            self._notify()
-            return
+            record, error = None, e
+        outcome = self._accept(node_id, record, error)
+        if threading.get_ident() == self._loop_thread:
+            self._settle(node_id, via_shm, outcome)
+        elif (loop := self._loop) is not None:
+            with contextlib.suppress(RuntimeError):  # the loop closed meanwhile
+                loop.call_soon_threadsafe(self._settle, node_id, via_shm, outcome)
+
+    def _accept(self, node_id: int, record: RingRecord | None, error: ProtocolError | None) -> _Outcome:
+        """Store an arrival into its slot if it is new (any thread; see the module doc)."""
+        s = self._slots.get(node_id)
+        if record is None:
+            if s is not None:
+                with self._rx_lock:
+                    was = s.latest
+                    s.latest = Arrival(was.record, was.received_at, error)
+            return _Outcome(_Rx.MALFORMED)
         if node_id == self.node_id:
+            return _Outcome(_Rx.OWN_SLOT, record)
+        if s is None:
+            return _Outcome(_Rx.FOREIGN, record)
+        with self._rx_lock:
+            old = s.record
+            if old is not None and old.incarnation == record.incarnation and record.seq <= old.seq:
+                return _Outcome(_Rx.DUPLICATE, record)
+            now = self.clock.now()
+            s.latest = Arrival(record, now, None)  # the one store readers see (atomic)
+        if old is not None and old.incarnation != record.incarnation:
+            return _Outcome(_Rx.RESTART, record, now)
+        return _Outcome(_Rx.NEW, record, now, 0 if old is None else record.seq - old.seq - 1)
+
+    def _settle(self, node_id: int, via_shm: bool, outcome: _Outcome) -> None:
+        """The loop-thread half of :meth:`on_record`: counters, listeners, losses, waiters."""
+        if not self._open:
+            return
+        st = self.stats
+        st.received += 1
+        st.received_shm += via_shm
+        kind = outcome.kind
+        if kind is _Rx.MALFORMED:
+            st.malformed += 1
+        elif kind is _Rx.OWN_SLOT:
             self._conflict = ProtocolError(f"ring: another node writes this node's slot {node_id}")
-        elif node_id not in self._slots:
-            self.stats.foreign += 1
+        elif kind is _Rx.FOREIGN:
+            st.foreign += 1
+        elif kind is _Rx.DUPLICATE:
+            st.duplicates += 1
         else:
-            self._store(self._slots[node_id], record)
+            self._stored(self._slots[node_id], outcome)
         self._notify()
 
     def on_liveliness(self, node_id: int, alive: bool) -> None:
@@ -299,22 +394,19 @@ class RingNode:
             raise ProtocolError("ring: no cycle published yet")
         return self._cycle
 
-    def _store(self, s: Slot, record: RingRecord) -> None:
-        old = s.record
-        if old is not None and old.incarnation != record.incarnation:
+    def _stored(self, s: Slot, outcome: _Outcome) -> None:
+        record, received_at = outcome.record, outcome.received_at
+        assert record is not None
+        if outcome.kind is _Rx.RESTART:
             self.stats.restarts += 1
             s.offset.reset()
             s.pending.clear()
-        elif old is not None and record.seq <= old.seq:
-            self.stats.duplicates += 1
-            return
-        elif old is not None:
-            self.stats.missed += record.seq - old.seq - 1
-        s.record, s.received_at, s.error = record, self.clock.now(), None
+        else:
+            self.stats.missed += outcome.gap
         if not record.heartbeat:
-            s.pending.append((record.cycle, s.received_at))
+            s.pending.append((record.cycle, received_at))
         for listener in self._listeners:
-            listener(record, s.received_at)
+            listener(record, received_at)
         self._check_losses()
 
     def _sample_offsets(self, cycle: int, now: float) -> None:
@@ -331,9 +423,10 @@ class RingNode:
     def _adopt_triggers(self, cycle: int) -> None:
         for s in self._slots.values():
             offset = self.cycle_offset(s.node_id)
-            if s.record is None or offset is None:
+            rec = s.record
+            if rec is None or offset is None:
                 continue
-            adopted = trig.adopt(self._trigger, s.record.trigger, offset, cycle)
+            adopted = trig.adopt(self._trigger, rec.trigger, offset, cycle)
             if adopted is not self._trigger and adopted is not None and adopted.late_cycles:
                 self.stats.late_triggers += 1
             self._trigger = adopted

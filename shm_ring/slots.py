@@ -1,4 +1,11 @@
-"""What a ring node knows of each peer slot: views handed out, counters, and inner state."""
+"""What a ring node knows of each peer slot: views handed out, counters, and inner state.
+
+Threading (see :mod:`shm_ring.node`): a slot's newest value is one immutable
+:class:`Arrival`, replaced by a single reference assignment on the transport's receive thread
+(under the node's receive lock, so one writer at a time) and read without a lock on the
+event-loop thread: a reader sees the old arrival or the new one, never a mix. Everything else
+in :class:`Slot` is touched on the loop thread only.
+"""
 
 from __future__ import annotations
 
@@ -58,15 +65,40 @@ class RingStats:
     late_triggers: int = 0
 
 
+@dataclass(frozen=True, slots=True)
+class Arrival:
+    """A slot's newest value: the last good record, when it became visible, the last error.
+
+    ``received_at`` is this node's clock when the record was stored (decoded and checked),
+    i.e. the moment it became readable; ``error`` is set while the newest arrival on the slot
+    was malformed (the last good ``record`` is kept).
+    """
+
+    record: RingRecord | None = None
+    received_at: float | None = None
+    error: ProtocolError | None = None
+
+
+#: The value of a slot that never received anything.
+EMPTY = Arrival()
+
+
 @dataclass
 class Slot:
-    """A peer slot's mutable state inside ``RingNode`` (not for outside use)."""
+    """A peer slot's state inside ``RingNode`` (not for outside use).
+
+    ``latest`` is written on the receive thread (one immutable :class:`Arrival` per store);
+    the other fields belong to the loop thread.
+    """
 
     node_id: int
     offset: CycleOffset
-    record: RingRecord | None = None
-    received_at: float | None = None
+    latest: Arrival = EMPTY
     alive: bool | None = None
-    error: ProtocolError | None = None
     was_fresh: bool = False
     pending: deque[tuple[int, float]] = field(default_factory=lambda: deque(maxlen=256))
+
+    @property
+    def record(self) -> RingRecord | None:
+        """The newest good record (one read of ``latest``)."""
+        return self.latest.record

@@ -10,8 +10,11 @@ multicast scouting and gossip are off (ARCHITECTURE "Transports": never multicas
 ``shared_memory`` every record is written into a zenoh SHM buffer, so between two processes
 of one host only a descriptor crosses the socket (the receiver sees ``payload.as_shm()``).
 
-Zenoh calls back on its own threads; the callbacks copy the bytes and hand them to the event
-loop with ``call_soon_threadsafe`` (STYLE 12). Sessions are closed on every exit path:
+Zenoh calls back on its own threads. A record's bytes are copied out of the (SHM) payload and
+handed to :meth:`RingSink.on_record` right there, on zenoh's thread: the node decodes and
+stores it into the slot at once, so it is readable without the 80-110 us hop to the event loop
+(the node bridges its own loop-side work; see :mod:`shm_ring.backend`). Liveliness changes go
+to the loop with ``call_soon_threadsafe`` (STYLE 12). Sessions are closed on every exit path:
 :meth:`ZenohBackend.close`, and a ``weakref.finalize`` for a backend dropped unclosed or alive
 at interpreter exit (a zenoh process that exits without ``session.close()`` hangs).
 """
@@ -177,10 +180,12 @@ class ZenohBackend:
     # -- zenoh threads ---------------------------------------------------------------------
 
     def _on_sample(self, sample: Any) -> None:
-        # Copy here, on zenoh's thread: an SHM buffer is released when the callback returns.
-        node = _node_of(str(sample.key_expr))
-        data, via_shm = sample.payload.to_bytes(), sample.payload.as_shm() is not None
-        self._post(lambda s: s.on_record(node, data, via_shm))
+        # On zenoh's thread. Copy here: an SHM buffer is released when the callback returns.
+        sink = self._sink
+        if self._closed or sink is None:
+            return
+        payload = sample.payload
+        sink.on_record(_node_of(str(sample.key_expr)), payload.to_bytes(), payload.as_shm() is not None)
 
     def _on_alive(self, sample: Any) -> None:
         node = _node_of(str(sample.key_expr))
