@@ -93,7 +93,7 @@ async def measure(placement: str, writer_cpu: int, reader_cpu: int, a: argparse.
         writer = await asyncio.create_subprocess_exec(
             sys.executable, "-m", "shm_ring", "run", "--node", "1", "--name", "bench",
             "--connect", endpoint, "--cycles", str(a.samples + WARMUP), "--period", "0.002",
-            "--stale-after", "1.0", "--cpu", str(writer_cpu), *flags,
+            "--stale-after", "1.0", "--cpu", str(writer_cpu), "--spin", str(a.writer_spin), *flags,
             stdout=asyncio.subprocess.DEVNULL, env=os.environ.copy())
         try:
             await asyncio.wait_for(writer.wait(), timeout=60 + a.samples * 0.01)
@@ -140,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-lowlatency", action="store_true",
                    help="zenoh's ordinary transport (tx queue, QoS) instead of lowlatency")
     p.add_argument("--unixsock", action="store_true", help="a unix-socket endpoint instead of TCP")
+    p.add_argument("--writer-spin", type=float, default=0.0003, metavar="S",
+                   help="the writer's final busy-wait before each cycle, s (the daemon's spin_s)")
     p.add_argument("--fifo", type=int, default=0, metavar="PRIO",
                    help="run both processes SCHED_FIFO at this priority (needs CAP_SYS_NICE)")
     a = p.parse_args(argv)

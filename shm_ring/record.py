@@ -54,7 +54,9 @@ import enum
 import math
 import struct
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from wamcell.errors import ProtocolError
 
@@ -75,6 +77,9 @@ _PAYLOAD = struct.Struct(_HEADER + _BODY)
 _CRC = struct.Struct("<I")
 RECORD_SIZE = _PAYLOAD.size + _CRC.size
 
+_T = TypeVar("_T")
+_isfinite = math.isfinite
+_NO_OFFSETS = (0.0,) * MAX_NODES
 _U32 = 0xFFFF_FFFF
 _U64 = 0xFFFF_FFFF_FFFF_FFFF
 _I64_MAX = 0x7FFF_FFFF_FFFF_FFFF
@@ -189,7 +194,7 @@ def encode(record: RingRecord) -> bytes:
                   + (s.rail_pos,))
         mask, offsets = _encode_offsets(record.offsets)
         ok = (len(floats) == 21 and _shapes_ok(s) and _header_ok(record)
-              and all(map(math.isfinite, floats)) and math.isfinite(record.timestamp)
+              and all(map(_isfinite, floats)) and _isfinite(record.timestamp)
               and int(s.phase) in _PHASES and 0 <= int(s.health) <= _KNOWN_HEALTH)
     except (TypeError, ValueError):
         ok = False
@@ -211,11 +216,15 @@ def _shapes_ok(s: ArmState) -> bool:
 
 def _header_ok(r: RingRecord) -> bool:
     t = r.trigger
-    return (0 <= r.node_id < MAX_NODES and 0 <= r.incarnation <= _U32 and 1 <= r.seq <= _U64
-            and 0 <= r.cycle <= _I64_MAX and 0 <= t.trigger_id <= _U32 and 0 <= t.origin < MAX_NODES
-            and NO_CYCLE <= t.cycle <= _I64_MAX
-            and all(type(v) is int for v in (r.node_id, r.incarnation, r.seq, r.cycle,
-                                              t.trigger_id, t.origin, t.cycle)))
+    node_id, incarnation, seq, cycle = r.node_id, r.incarnation, r.seq, r.cycle
+    tid, origin, tcycle = t.trigger_id, t.origin, t.cycle
+    # Exactly int (not bool, not float), then the ranges of the layout table.
+    return (type(node_id) is int and type(incarnation) is int and type(seq) is int
+            and type(cycle) is int and type(tid) is int and type(origin) is int
+            and type(tcycle) is int
+            and 0 <= node_id < MAX_NODES and 0 <= incarnation <= _U32 and 1 <= seq <= _U64
+            and 0 <= cycle <= _I64_MAX and 0 <= tid <= _U32 and 0 <= origin < MAX_NODES
+            and NO_CYCLE <= tcycle <= _I64_MAX)
 
 
 def _explain_encode(record: RingRecord) -> None:
@@ -232,14 +241,64 @@ def _explain_encode(record: RingRecord) -> None:
     _encode_offsets(record.offsets)
 
 
+#: Bytes 0..5 of every valid record: magic, version, size.
+_PREFIX = MAGIC + struct.pack("<HH", LAYOUT_VERSION, RECORD_SIZE)
+#: Node ids flagged set / not set in each ``offset_mask`` value.
+_SET_NODES = tuple(tuple(n for n in range(MAX_NODES) if m >> n & 1) for m in range(1 << MAX_NODES))
+_UNSET_NODES = tuple(tuple(n for n in range(MAX_NODES) if not m >> n & 1) for m in range(1 << MAX_NODES))
+
+
 def decode(data: bytes | bytearray | memoryview) -> RingRecord:
     """Unpack one record; raise :class:`ProtocolError` saying what is wrong if it is malformed.
 
     Checked in this order, so the message names the first real problem: length, magic,
     layout version (an *incompatible* peer), the embedded size, CRC (corruption), then every
     field's range and finiteness.
+
+    A record is decoded on every arrival, on the receive thread, before it becomes visible
+    (the ring's write->visible latency), where the code runs with cold caches: so a valid
+    record takes one straight path that makes every check of the layout table inline and
+    builds the frozen values without their generated ``__init__`` (:func:`_frozen`). Anything
+    doubtful falls through to :func:`_decode_checked`, which names the problem.
     """
-    raw = bytes(data)
+    raw = data if type(data) is bytes else bytes(data)
+    if (len(raw) == RECORD_SIZE and raw.startswith(_PREFIX)
+            and zlib.crc32(raw[:_PAYLOAD.size]) == _CRC.unpack_from(raw, _PAYLOAD.size)[0]):
+        v = _PAYLOAD.unpack_from(raw)
+        (_, _, _, node_id, phase_v, incarnation, seq, cycle, timestamp, health_v,
+         trigger_id, origin, flags, mask, trigger_cycle) = v[:15]
+        f, off = v[15:36], v[36:]
+        phase = _PHASES.get(phase_v)
+        # Unsigned fields cannot be negative; the rest of the table's ranges:
+        if (phase is not None and not health_v & ~_KNOWN_HEALTH and not flags & ~_KNOWN_FLAGS
+                and node_id < MAX_NODES and origin < MAX_NODES and seq >= 1 and cycle >= 0
+                and trigger_cycle >= NO_CYCLE and _isfinite(timestamp) and all(map(_isfinite, v[15:]))
+                and not any(off[n] for n in _UNSET_NODES[mask])):
+            state = _frozen(ArmState, phase=phase, health=_HEALTHS[health_v], object_pos=f[0:3],
+                            object_quat=f[3:7], object_twist=f[7:13], tool_pos=f[13:16],
+                            tool_quat=f[16:20], rail_pos=f[20])
+            trigger = _frozen(TriggerWire, trigger_id=trigger_id, origin=origin, cycle=trigger_cycle)
+            return _frozen(RingRecord, node_id=node_id, incarnation=incarnation, seq=seq, cycle=cycle,
+                           timestamp=timestamp, trigger=trigger, state=state,
+                           heartbeat=bool(flags & FLAG_HEARTBEAT),
+                           offsets=tuple([(n, off[n]) for n in _SET_NODES[mask]]))
+    return _decode_checked(raw)
+
+
+def _frozen(cls: type[_T], /, **values: object) -> _T:
+    """An instance of the frozen dataclass ``cls`` with every field given in ``values``.
+
+    Fills the instance dict directly, as ``pickle`` restores one, instead of the generated
+    ``__init__``'s ``object.__setattr__`` per field (3x faster here). Only for values already
+    checked, with every field named (the round-trip tests compare against the constructor).
+    """
+    obj = object.__new__(cls)
+    obj.__dict__.update(values)
+    return obj
+
+
+def _decode_checked(raw: bytes) -> RingRecord:
+    """:func:`decode` one check at a time, raising for the first problem found."""
     if len(raw) < 4 or raw[:2] != MAGIC:
         raise ProtocolError(f"ring record: bad magic {raw[:2]!r} in {len(raw)} bytes (expected {MAGIC!r})")
     version = int.from_bytes(raw[2:4], "little")
@@ -303,7 +362,9 @@ def _check_header(r: RingRecord) -> None:
             raise ProtocolError(f"ring record: {name} = {value!r} (expected {expected})")
 
 
-def _encode_offsets(pairs: tuple[tuple[int, float], ...]) -> tuple[int, list[float]]:
+def _encode_offsets(pairs: tuple[tuple[int, float], ...]) -> tuple[int, Sequence[float]]:
+    if not pairs:
+        return 0, _NO_OFFSETS
     values = [0.0] * MAX_NODES
     mask = 0
     for node, value in pairs:
@@ -311,7 +372,7 @@ def _encode_offsets(pairs: tuple[tuple[int, float], ...]) -> tuple[int, list[flo
             raise ProtocolError(f"ring record: offsets node {node!r} (expected distinct 0..{MAX_NODES - 1})")
         mask |= 1 << node
         values[node] = value
-    if any(not math.isfinite(v) for v in values):
+    if not all(map(_isfinite, values)):
         bad = next(n for n, v in enumerate(values) if not math.isfinite(v))
         raise ProtocolError(f"ring record: offsets[{bad}] = {values[bad]!r} (expected a finite number)")
     if list(pairs) != sorted(pairs):

@@ -144,16 +144,25 @@ class CycleOffset:
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
         self._samples: deque[float] = deque(maxlen=window)
+        self._median: float | None = None
+        self._dirty = False
 
     def add(self, sample: float) -> None:
         """Record one sample, in cycles."""
         self._samples.append(sample)
+        self._dirty = True
 
     def reset(self) -> None:
         """Forget all samples (the peer restarted with a new counter)."""
         self._samples.clear()
+        self._median, self._dirty = None, False
 
     @property
     def value(self) -> float | None:
-        """The median sample, or ``None`` before the first one."""
-        return statistics.median(self._samples) if self._samples else None
+        """The median sample, or ``None`` before the first one.
+
+        Computed once per change: it is read twice by every publish, on the writer's path.
+        """
+        if self._dirty:
+            self._median, self._dirty = statistics.median(self._samples), False
+        return self._median
