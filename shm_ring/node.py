@@ -10,16 +10,10 @@ Use once per control cycle (ARCHITECTURE "One control cycle", step 4)::
             if ring.fired(cycle): ...               # the A.3 trigger took effect this cycle
 
 Threading. The node is used from the event-loop thread, with one exception that exists for
-latency: :meth:`RingNode.on_record` may be called on the transport's receive thread (zenoh's
-callback thread). There it decodes the record and stores it into the peer's slot at once —
-one reference assignment of an immutable :class:`~shm_ring.slots.Arrival`, under a receive
-lock so that one writer at a time compares sequence numbers, and atomic for the loop thread
-under the GIL — so the record is readable by :meth:`slot`/:meth:`require` (the control cycle's
-poll) without waiting for the event loop to run. Only the rest (counters, listeners, offset
-samples, loss checks, waking waiters) is handed to the loop with ``call_soon_threadsafe``.
-Called on the loop thread (the in-memory transport), all of it runs inline, so on simulated
-time the whole node stays deterministic. A threaded transport needs a clock whose ``now()``
-may be called from any thread (``RealClock``).
+latency: :meth:`RingNode.on_record` may be called on the transport's receive thread, where it
+decodes the record and stores it into the peer's slot at once (:mod:`shm_ring.receive`), so
+the control cycle's poll (:meth:`slot`/:meth:`require`) reads it without waiting for the loop;
+counters, listeners, offset samples, loss checks and waiters follow on the loop thread.
 
 Staleness is measured on this node's clock from a record's *arrival*: the moment it was stored
 in the slot, readable. The writer's ``timestamp`` is carried for the reader's information
@@ -31,41 +25,18 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import enum
 import secrets
-import threading
 from collections.abc import Callable, Mapping
 from types import TracebackType
-from typing import NamedTuple
 
 from shm_ring import trigger as trig
 from shm_ring.backend import RingBackend
 from shm_ring.config import RingConfig
-from shm_ring.record import ArmState, RingRecord, TriggerWire, decode, encode
-from shm_ring.slots import Arrival, PeerLoss, RingStats, Slot, SlotView
+from shm_ring.receive import Outcome, Receiver, Rx
+from shm_ring.record import ArmState, RingRecord, TriggerWire, encode
+from shm_ring.slots import PeerLoss, RingStats, Slot, SlotView
 from wamcell.clock import Clock
 from wamcell.errors import LinkError, LinkTimeout, PeerError, ProtocolError
-
-
-class _Rx(enum.Enum):
-    """What the receive path made of one arrival (settled on the loop thread)."""
-
-    NEW = "new"              # stored: newer seq of the same incarnation, or the first record
-    RESTART = "restart"      # stored: a new incarnation of the peer
-    DUPLICATE = "duplicate"  # not stored: seq not above the slot's
-    MALFORMED = "malformed"  # not stored: the slot's error is set (if it is a peer slot)
-    OWN_SLOT = "own_slot"    # another node writes this node's slot
-    FOREIGN = "foreign"      # a slot that is not a peer of this node
-
-
-class _Outcome(NamedTuple):
-    """One arrival as the receive path left it: ``received_at`` and ``gap`` (seq numbers
-    skipped) mean something only for a stored record (``NEW``/``RESTART``)."""
-
-    kind: _Rx
-    record: RingRecord | None = None
-    received_at: float = 0.0
-    gap: int = 0
 
 
 class RingNode:
@@ -96,9 +67,7 @@ class RingNode:
         #: The transport error of the last failed heartbeat, if any.
         self.last_heartbeat_error: LinkError | None = None
         self._listeners: list[Callable[[RingRecord, float], None]] = []
-        self._rx_lock = threading.Lock()
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self._loop_thread: int | None = None
+        self._receiver = Receiver(self.node_id, self._slots, clock, self._settle)
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -108,14 +77,16 @@ class RingNode:
 
     async def open(self) -> None:
         """Join the ring and start the staleness watchdog (and heartbeat)."""
-        self._loop, self._loop_thread = asyncio.get_running_loop(), threading.get_ident()
+        loop = asyncio.get_running_loop()
+        self._receiver.bind(loop)
         await self._backend.open(self.node_id, self)
         self._open = True
-        self._watchdog = self._loop.create_task(self._watch(), name="ring-watchdog")
+        self._watchdog = loop.create_task(self._watch(), name="ring-watchdog")
 
     async def close(self) -> None:
         """Leave the ring; peers see this node's liveliness drop. Idempotent."""
         self._open = False
+        self._receiver.unbind()
         if self._watchdog is not None:
             self._watchdog.cancel()
             with contextlib.suppress(asyncio.CancelledError):
@@ -306,52 +277,14 @@ class RingNode:
     # -- RingSink ----------------------------------------------------------------------------
 
     def on_record(self, node_id: int, data: bytes, via_shm: bool) -> None:
-        """Bytes arrived on slot ``node_id``: decode and store them now, settle on the loop.
+        """Bytes arrived on slot ``node_id``: decoded and stored now, settled on the loop.
 
         May run on the transport's receive thread (module doc, "Threading"): the record is
         readable from the slot when this returns; counters and listeners follow on the loop.
         """
-        if not self._open:
-            return
-        record: RingRecord | None = None
-        error: ProtocolError | None = None
-        try:
-            record = decode(data)
-            if record.node_id != node_id:
-                raise ProtocolError(f"ring: record on slot {node_id} claims node {record.node_id}")
-        except ProtocolError as e:
-            record, error = None, e
-        outcome = self._accept(node_id, record, error)
-        if threading.get_ident() == self._loop_thread:
-            self._settle(node_id, via_shm, outcome)
-        elif (loop := self._loop) is not None:
-            with contextlib.suppress(RuntimeError):  # the loop closed meanwhile
-                loop.call_soon_threadsafe(self._settle, node_id, via_shm, outcome)
+        self._receiver.on_record(node_id, data, via_shm)
 
-    def _accept(self, node_id: int, record: RingRecord | None, error: ProtocolError | None) -> _Outcome:
-        """Store an arrival into its slot if it is new (any thread; see the module doc)."""
-        s = self._slots.get(node_id)
-        if record is None:
-            if s is not None:
-                with self._rx_lock:
-                    was = s.latest
-                    s.latest = Arrival(was.record, was.received_at, error)
-            return _Outcome(_Rx.MALFORMED)
-        if node_id == self.node_id:
-            return _Outcome(_Rx.OWN_SLOT, record)
-        if s is None:
-            return _Outcome(_Rx.FOREIGN, record)
-        with self._rx_lock:
-            old = s.record
-            if old is not None and old.incarnation == record.incarnation and record.seq <= old.seq:
-                return _Outcome(_Rx.DUPLICATE, record)
-            now = self.clock.now()
-            s.latest = Arrival(record, now, None)  # the one store readers see (atomic)
-        if old is not None and old.incarnation != record.incarnation:
-            return _Outcome(_Rx.RESTART, record, now)
-        return _Outcome(_Rx.NEW, record, now, 0 if old is None else record.seq - old.seq - 1)
-
-    def _settle(self, node_id: int, via_shm: bool, outcome: _Outcome) -> None:
+    def _settle(self, node_id: int, via_shm: bool, outcome: Outcome) -> None:
         """The loop-thread half of :meth:`on_record`: counters, listeners, losses, waiters."""
         if not self._open:
             return
@@ -359,13 +292,13 @@ class RingNode:
         st.received += 1
         st.received_shm += via_shm
         kind = outcome.kind
-        if kind is _Rx.MALFORMED:
+        if kind is Rx.MALFORMED:
             st.malformed += 1
-        elif kind is _Rx.OWN_SLOT:
+        elif kind is Rx.OWN_SLOT:
             self._conflict = ProtocolError(f"ring: another node writes this node's slot {node_id}")
-        elif kind is _Rx.FOREIGN:
+        elif kind is Rx.FOREIGN:
             st.foreign += 1
-        elif kind is _Rx.DUPLICATE:
+        elif kind is Rx.DUPLICATE:
             st.duplicates += 1
         else:
             self._stored(self._slots[node_id], outcome)
@@ -394,10 +327,10 @@ class RingNode:
             raise ProtocolError("ring: no cycle published yet")
         return self._cycle
 
-    def _stored(self, s: Slot, outcome: _Outcome) -> None:
+    def _stored(self, s: Slot, outcome: Outcome) -> None:
         record, received_at = outcome.record, outcome.received_at
         assert record is not None
-        if outcome.kind is _Rx.RESTART:
+        if outcome.kind is Rx.RESTART:
             self.stats.restarts += 1
             s.offset.reset()
             s.pending.clear()

@@ -38,6 +38,11 @@ def test_settings_are_explicit_unicast_peer_only() -> None:
     assert s["transport/shared_memory/enabled"] is True and s["transport/link/tx/lease"] == 1000
     # No endpoints given means none: zenoh's default would listen on every interface.
     assert zenoh_settings(ZenohConfig())["listen/endpoints"] == []
+    # Low-latency transport by default; zenoh needs QoS off for it.
+    assert s["transport/unicast/lowlatency"] is True and s["transport/unicast/qos/enabled"] is False
+    ordinary = zenoh_settings(ZenohConfig(lowlatency=False))
+    assert ordinary["transport/unicast/lowlatency"] is False
+    assert ordinary["transport/unicast/qos/enabled"] is True
     # The (read-only) admin space is on only to learn an OS-chosen port.
     assert s["adminspace/enabled"] is True and s["adminspace/permissions"]["write"] is False
     assert zenoh_settings(ZenohConfig(listen=("tcp/127.0.0.1:7447",)))["adminspace/enabled"] is False
@@ -106,6 +111,23 @@ async def test_two_processes_see_each_others_writes(spawn: Spawn, shm: bool) -> 
     done = await child.event("done")
     assert done["stats"]["malformed"] == 1 and done["stats"]["received"] > 20
     assert (done["stats"]["received_shm"] > 0) == shm and (done["shm_sent"] > 0) == shm
+
+
+async def test_lowlatency_and_ordinary_nodes_still_meet_over_a_unix_socket(spawn: Spawn,
+                                                                             tmp_path: Path) -> None:
+    # A config mismatch must not silently split the ring: zenoh falls back to the ordinary
+    # transport. Over a unix-socket endpoint, the faster choice on one host.
+    endpoint = f"unixsock-stream/{tmp_path / 'ring.sock'}"
+    child = await spawn("--node", "1", "--listen", endpoint, "--no-lowlatency", "--echo")
+    assert (await child.event("ready"))["locators"] == [endpoint]
+    cfg = _cfg(0, connect=(endpoint,))
+    async with RingNode(cfg, ZenohBackend(cfg.zenoh, cfg.name), RealClock(spin_s=0)) as node:
+        await node.wait_for_peers(timeout=20)
+        node.publish(1, ArmState(object_pos=(7.0, 0.0, 0.0)))
+        await node.wait_until(lambda: node.slot(1).record.state.object_pos == (7.0, 0.0, 0.0),  # type: ignore[union-attr]
+                              timeout=10)
+        assert node.stats.received_shm > 0
+        assert await child.terminate() == 0
 
 
 async def test_killed_peer_detected_within_the_bound(spawn: Spawn) -> None:
