@@ -84,7 +84,7 @@ def test_checks_bear_out_or_refute_the_thesis_claims() -> None:
     c = summarize(c_data, c_sc, completed=True, duration_s=1.0, loops=LOOPS)
     assert all(ch.ok for ch in check(v, v_sc))
     results = {ch.claim: ch for ch in check(c, c_sc, {"insertion": v})}
-    assert [r.ok for r in results.values()] == [True, True]
+    assert [r.ok for r in results.values()] == [True]  # the constant run claims only "harder"
     # K e of the compliant run: 1000 N/m x 0.1 m = 100 N against its 20 (1 - e^-5) N on x
     harder = next(r.detail for r in results.values() if "harder" in r.claim)
     assert harder.startswith("K e = 100.0 N vs 19.9 N on x (x5.03)")

@@ -44,7 +44,7 @@ def test_constant_twins_differ_only_in_stiffness() -> None:
         assert (c.object, c.grasps, c.path, c.rail, c.environment) == (
             v.object, v.grasps, v.path, v.rail, v.environment)
         assert c.gains.kv == v.gains.kv and c.gains.f_max == v.gains.f_max
-        assert c.checks.harder_than == base
+        assert c.checks.harder_than == base and not c.checks.completes
     assert scenario.load_named("insertion-constant").gains.k0 == (1000, 1000, 1000, 50, 50, 50)
     assert scenario.load_named("transport-constant").gains.k0 == (1000, 1000, 1000, 30, 30, 30)
 
