@@ -12,12 +12,46 @@ import pytest
 
 from daemons import scenario, telemetry
 from daemons.arm.daemon import ArmDaemon, Result
-from daemons.arm.memring import MemoryRing
-from daemons.arm.ports import LawInput, LawOutput, Vector
+from daemons.arm.ports import LawInput, LawOutput, PeerRecord, PeerView, Vector
 from daemons.states import State
 from daemons.telemetry import TelemetryWriter
-from wamcell.clock import SimClock, run_sim
+from wamcell.clock import Clock, SimClock, run_sim
 from wamcell.errors import ConfigError, LinkTimeout
+
+
+# A test double of the ring (the runner uses shm_ring): every node sees its peer's latest
+# record at once; ages come from the shared clock.
+class MemoryRing:
+    """The shared memory: one slot per side."""
+
+    def __init__(self, clock: Clock) -> None:
+        self.clock = clock
+        self.slots: dict[str, tuple[float, PeerRecord]] = {}
+        self.cut: set[str] = set()  #: sides whose writes are lost (a dead peer, for tests)
+
+    def node(self, side: str, peer: str) -> MemoryRingNode:
+        return MemoryRingNode(self, side, peer)
+
+
+class MemoryRingNode:
+    """One node: writes its own slot, reads its peer's."""
+
+    def __init__(self, ring: MemoryRing, side: str, peer: str) -> None:
+        self.ring, self.side, self.peer_side = ring, side, peer
+
+    async def publish(self, record: PeerRecord) -> None:
+        if self.side not in self.ring.cut:
+            self.ring.slots[self.side] = (self.ring.clock.now(), record)
+
+    def peer(self) -> PeerView | None:
+        slot = self.ring.slots.get(self.peer_side)
+        if slot is None:
+            return None
+        written, record = slot
+        return PeerView(record, self.ring.clock.now() - written)
+
+    async def aclose(self) -> None:
+        return None
 
 
 class FakePucks:
