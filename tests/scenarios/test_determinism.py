@@ -12,7 +12,7 @@ from daemons.run import run_one
 from daemons.scenario import load, load_named
 from daemons.telemetry import read
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]
 
 SHORT = '''extends = "{base}"
 name = "short"

@@ -14,7 +14,7 @@ import pytest
 
 from daemons.run import main
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]
 
 ORDER = ["insertion", "insertion-constant", "transport", "transport-constant", "planar"]
 
