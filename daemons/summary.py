@@ -112,26 +112,26 @@ def check(summary: Mapping[str, Any], scenario: Scenario,
 
 
 def _harder(summary: Mapping[str, Any], scenario: Scenario, other: Mapping[str, Any] | None) -> Check:
-    """The constant law presses harder than the variable one, measured as the thesis did for
-    Figure 4.14: "we assume the apparatus can sustain high forces and calculate them from the
-    errors of the compliant run" -- K times the compliant run's largest error, against the
-    compliant run's largest stiffness force, on the translational axes. (The constant run's own
-    contact force is reported too, but a real constant run is cut short: the apparatus moves,
-    or the WAM's safety system stops the arm, as happened to the thesis's.)"""
+    """The constant law presses the environment harder than the variable one: the peak contact
+    force of this run against the compliant run's. Also reported, the thesis's own measure for
+    Figure 4.14 ("we assume the apparatus can sustain high forces and calculate them from the
+    errors of the compliant run"): K times the compliant run's largest error against its
+    largest stiffness force, on the axis where that ratio is largest."""
     c, k = scenario.checks, scenario.gains.k_const
-    claim = f"presses >= {c.contact_ratio_min:g}x harder than {c.harder_than} (Fig. 4.14 method)"
+    claim = f"presses the environment >= {c.contact_ratio_min:g}x harder than {c.harder_than}"
     if other is None or k is None:
         return Check(claim, False, "no such run to compare")
-    ratios = {}
+    mine, theirs = summary["peak_contact_force_N"], other["peak_contact_force_N"]
+    ratio = mine / theirs if theirs > 0 else (float("inf") if mine > 0 else 0.0)
+    detail = f"peak contact {mine:.1f} N vs {theirs:.1f} N (x{ratio:.2f})"
+    fig = {}
     for i, a in enumerate(scenario.axes):
         e, f = other["max_tracking_error"].get(a), other["peak_stiffness_force"].get(a)
-        if a in ("x", "y", "z") and e is not None and f:
-            ratios[a] = k[i] * e / f
-    if not ratios:
-        return Check(claim, False, "the compliant run has no errors to compare")
-    axis = max(ratios, key=lambda a: ratios[a])
-    f_var = other["peak_stiffness_force"][axis]
-    detail = (f"K e = {ratios[axis] * f_var:.1f} N vs {f_var:.1f} N on {axis} (x{ratios[axis]:.2f}); "
-              f"measured peak contact {summary['peak_contact_force_N']:.1f} N vs "
-              f"{other['peak_contact_force_N']:.1f} N")
-    return Check(claim, ratios[axis] >= c.contact_ratio_min, detail)
+        if e is not None and f:
+            fig[a] = k[i] * e / f
+    if fig:
+        axis = max(fig, key=lambda a: fig[a])
+        f_var = other["peak_stiffness_force"][axis]
+        detail += (f"; Fig. 4.14 way: K e = {fig[axis] * f_var:.1f} vs {f_var:.1f} on {axis} "
+                   f"(x{fig[axis]:.2f})")
+    return Check(claim, ratio >= c.contact_ratio_min, detail)

@@ -85,14 +85,14 @@ def test_checks_bear_out_or_refute_the_thesis_claims() -> None:
     assert all(ch.ok for ch in check(v, v_sc))
     results = {ch.claim: ch for ch in check(c, c_sc, {"insertion": v})}
     assert [r.ok for r in results.values()] == [True]  # the constant run claims only "harder"
-    # K e of the compliant run: 1000 N/m x 0.1 m = 100 N against its 20 (1 - e^-5) N on x
     harder = next(r.detail for r in results.values() if "harder" in r.claim)
-    assert harder.startswith("K e = 100.0 N vs 19.9 N on x (x5.03)")
-    assert "measured peak contact 60.0 N vs 25.0 N" in harder
+    assert harder.startswith("peak contact 60.0 N vs 25.0 N (x2.40)")
+    # K e of the compliant run: 1000 N/m x 0.1 m = 100 N against its 20 (1 - e^-5) N on x
+    assert harder.endswith("K e = 100.0 vs 19.9 on x (x5.03)")
     # the constant-stiffness forces exceed Fmax: that claim would fail for it
     assert not next(ch for ch in check(c, v_sc) if "Fmax" in ch.claim).ok
-    soft = {**v, "max_tracking_error": dict.fromkeys(v["max_tracking_error"], 0.001)}
-    assert not next(ch for ch in check(c, c_sc, {"insertion": soft}) if "harder" in ch.claim).ok
+    weak = {**c, "peak_contact_force_N": 26.0}
+    assert not next(ch for ch in check(weak, c_sc, {"insertion": v}) if "harder" in ch.claim).ok
     assert not next(ch for ch in check(c, c_sc, {}) if "harder" in ch.claim).ok
     failed = {**v, "completed": False, "reason": "peer lost"}
     assert [ch.detail for ch in check(failed, v_sc) if "completes" in ch.claim] == ["peer lost"]
