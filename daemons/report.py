@@ -43,7 +43,7 @@ FORCE_UNITS = {"x": "N", "y": "N", "z": "N", "roll": "N·m", "pitch": "N·m", "y
 
 def _grid(axes: Sequence[str], title: str) -> tuple[Any, list[Any]]:
     n = len(axes)
-    cols = 3 if n > 3 else n
+    cols = 2 if n == 4 else min(n, 3)
     rows = (n + cols - 1) // cols
     fig, grid = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
     fig.suptitle(title)
