@@ -1,0 +1,34 @@
+"""The emulated cell built from a scenario file: what of the scenario reaches the plant."""
+
+from __future__ import annotations
+
+import pytest
+
+from daemons.scenario import load_named
+from emulators.cell import CONTACT_SAMPLES, plant_config, pregrasp_postures
+from wamcell.scenario_file import read_scenario_tables
+
+
+def test_insertion_plant_has_the_real_object_corner_and_zero_errors() -> None:
+    sc = load_named("insertion")
+    cfg = plant_config(read_scenario_tables(sc.source))
+    assert cfg.object.mass == 1.72 and cfg.object.axis == "x" and cfg.object.samples == CONTACT_SAMPLES
+    assert cfg.corner is not None and cfg.bar is None
+    assert cfg.corner.offset == sc.environment.corner.offset  # type: ignore[union-attr]
+    assert cfg.left.joints.encoder_offset == sc.arms[0].zero_error
+    assert cfg.left.rail.initial_position == pytest.approx(314500 / 167954)
+    assert cfg.grasp.stand_pose.position == sc.path.start.position
+    assert cfg.left.joints.coulomb  # [plant] friction = "typical"
+
+
+def test_transport_plant_simulates_the_physical_pipe_and_the_bar() -> None:
+    sc = load_named("transport")
+    cfg = plant_config(read_scenario_tables(sc.source))
+    assert cfg.object.axis == "y" and cfg.object.inertia[1] == pytest.approx(0.001082, rel=1e-3)
+    assert cfg.bar is not None and cfg.bar.position == sc.environment.bar.position  # type: ignore[union-attr]
+
+
+def test_arms_start_above_their_grasps() -> None:
+    cfg = plant_config(read_scenario_tables(load_named("insertion").source))
+    placed = pregrasp_postures(cfg, (0.0, 0.0, 0.1))
+    assert len(placed.left.q0) == 7 and len(placed.right.q0) == 7
