@@ -37,7 +37,8 @@ def test_realtime_writes_configs_the_daemon_loads(tmp_path: Path) -> None:
         path = tmp_path / f"{side}.toml"
         path.write_text(arm_config(side, sc, ready, tmp_path, 7447))
         cfg = load_config(ArmConfig, path)
-        assert cfg.side == side and cfg.can == ready["can"][side] and cfg.home == (0.1 if side == "left" else 0.2,) * 7
+        assert cfg.side == side and cfg.can == ready["can"][side]
+        assert cfg.home == (0.1 if side == "left" else 0.2,) * 7
         assert cfg.leader == (side == "left") and cfg.ring.node_id == (0 if side == "left" else 1)
         endpoints = cfg.ring.zenoh.listen if side == "left" else cfg.ring.zenoh.connect
         assert endpoints == ("tcp/127.0.0.1:7447",)

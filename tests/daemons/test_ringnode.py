@@ -40,7 +40,8 @@ def test_records_states_and_the_trigger_cross_the_ring() -> None:
                 trigger = 1.1 if k >= 2 else None
                 await left.publish(PeerRecord("left", k, t, State.WAIT_TRIGGER, _pose(0.1), _pose(0.7),
                                               trigger, twist=(0.1, 0, 0, 0, 0, 0.2)))
-                await right.publish(PeerRecord("right", k, t, State.SAFE_HOLD, _pose(-0.1), _pose(0.69), None))
+                await right.publish(PeerRecord("right", k, t, State.SAFE_HOLD, _pose(-0.1), _pose(0.69),
+                                               None))
                 await asyncio.sleep(T)
             seen = right.peer()
             assert seen is not None and seen.age_s < 0.01
