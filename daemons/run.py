@@ -34,7 +34,7 @@ from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
 from daemons.arm.ports import Pucks, Rail
-from daemons.arm.ringnode import NodeRing
+from daemons.arm.ring import make_ring_port
 from daemons.planar import run_planar
 from daemons.puck.config import DriverConfig
 from daemons.puck.driver import PuckDriver
@@ -44,7 +44,6 @@ from daemons.scenario import Scenario, load_named
 from daemons.summary import check, summarize
 from daemons.telemetry import CELL_TRUTH, TelemetryWriter, read
 from shm_ring.config import RingConfig
-from shm_ring.factory import make_node
 from shm_ring.memory import MemoryRing as ShmMemoryRing
 from wamcell.clock import SimClock, run_sim
 from wamcell.errors import WamcellError
@@ -118,18 +117,18 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
                                                         log_dir=out)
     await cell.start()
     memory = ShmMemoryRing()
-    nodes = [make_node(RingConfig(node_id=i, nodes=(0, 1), transport="memory",
-                                  period_s=scenario.period_s), clock, memory=memory, incarnation=i + 1)
-             for i in range(2)]
-    for node in nodes:
-        await node.open()
+    rings = [make_ring_port(RingConfig(node_id=i, nodes=(0, 1), transport="memory",
+                                       period_s=scenario.period_s, heartbeat_s=scenario.period_s),
+                            clock, side=side, peer_side=other, memory=memory)
+             for i, (side, other) in enumerate(SIDES)]
+    for ring in rings:
+        await ring.open()
     tel.channel("/cell/truth", CELL_TRUTH)
     arms = []
-    for i, (side, other) in enumerate(SIDES):
+    for i, (side, _) in enumerate(SIDES):
         pucks, rail = _parts(cell, side, clock, scenario)
-        ring = NodeRing(nodes[i], peer_id=1 - i, peer_side=other, period_s=scenario.period_s)
         arms.append(ArmDaemon(scenario, side, clock=clock, pucks=pucks, rail=rail,
-                              ring=ring, law=ImpedanceLaw(scenario, side),
+                              ring=rings[i], law=ImpedanceLaw(scenario, side),
                               leader=side == "left", estimator=KalmanEstimator(scenario),
                               telemetry=tel, log=logging.getLogger(f"wamcell.arm.{side}")))
 
@@ -149,8 +148,8 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     finally:
         watcher.cancel()
         await asyncio.gather(watcher, return_exceptions=True)
-        for node in nodes:
-            await node.close()
+        for ring in rings:
+            await ring.aclose()
         await cell.stop()
     progress.show(clock.now(), " ".join(f"{r.side}={r.state.name.lower()}" for r in results), final=True)
     return tuple(results)

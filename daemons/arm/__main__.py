@@ -30,7 +30,7 @@ from daemons.arm.config import ArmConfig
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
-from daemons.arm.ringnode import NodeRing
+from daemons.arm.ring import make_ring_port
 from daemons.puck.config import DriverConfig
 from daemons.puck.driver import PuckDriver
 from daemons.rail.config import RailConfig
@@ -39,7 +39,6 @@ from daemons.scenario import Gains, Scenario, load_named
 from daemons.states import State
 from daemons.systemd import Notifier
 from daemons.telemetry import TelemetryWriter
-from shm_ring.factory import make_node
 from wamcell.clock import RealClock
 from wamcell.config import config_arguments, config_from_args
 from wamcell.errors import ConfigError, WamcellError
@@ -98,14 +97,13 @@ async def run(cfg: ArmConfig) -> Result:
         puck_cfg = replace(puck_cfg, home=cfg.home)
     driver = PuckDriver(link, clock, puck_cfg)
     rail = RailDriver(rail_config(cfg, scenario), clock=clock)
-    node = make_node(cfg.ring, clock)
+    ring = make_ring_port(cfg.ring, clock, side=cfg.side, peer_side=cfg.peer_side)
     tel = None
     if cfg.telemetry:
         tel = TelemetryWriter(cfg.telemetry, epoch_ns=time.time_ns() - round(clock.now() * 1e9))
     notifier = Notifier()
     daemon = ArmDaemon(scenario, cfg.side, clock=clock, pucks=DriverPucks(driver), rail=rail,
-                       ring=NodeRing(node, peer_id=1 - cfg.ring.node_id, peer_side=cfg.peer_side,
-                                     period_s=scenario.period_s),
+                       ring=ring,
                        law=ImpedanceLaw(scenario, cfg.side), leader=cfg.leader,
                        estimator=KalmanEstimator(scenario), telemetry=tel, notifier=notifier)
     loop = asyncio.get_running_loop()
@@ -113,12 +111,12 @@ async def run(cfg: ArmConfig) -> Result:
         loop.add_signal_handler(sig, daemon.request_stop)
     loop.add_signal_handler(signal.SIGHUP, daemon.request_reload, lambda: _reload_gains(cfg))
     try:
-        await node.open()
+        await ring.open()
         return await daemon.run()
     finally:
         for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
             loop.remove_signal_handler(sig)
-        await node.close()
+        await ring.aclose()
         await rail.aclose()
         await link.aclose()
         if tel is not None:
