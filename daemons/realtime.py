@@ -94,6 +94,19 @@ async def _stop(proc: asyncio.subprocess.Process, timeout: float = 30.0) -> int:
         return await proc.wait()
 
 
+async def _supervise(arms: Sequence[asyncio.subprocess.Process], deadline_s: float) -> list[int]:
+    """Wait for both daemons. Once one exits (its task done, or a fault), the other gets
+    SIGTERM -- alone it would hold for an operator; past ``deadline_s`` both do."""
+    waits = [asyncio.ensure_future(p.wait()) for p in arms]
+    try:
+        await asyncio.wait(waits, timeout=deadline_s, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for p in arms:
+            if p.returncode is None:
+                p.send_signal(signal.SIGTERM)
+    return [await p.wait() for p in arms]
+
+
 async def run_cell(scenario: Scenario, out: Path, *, sink: Any = None) -> dict[str, Any]:
     """One scenario in real time; returns its summary (also written to ``out``, which must
     exist)."""
@@ -118,8 +131,7 @@ async def run_cell(scenario: Scenario, out: Path, *, sink: Any = None) -> dict[s
             assert proc.stdout is not None
             echoes.append(asyncio.ensure_future(_echo(proc.stdout, f"{side}: ", sink)))
             arms.append(proc)
-        async with asyncio.timeout(scenario.duration_s + EXTRA_S):
-            codes = [await p.wait() for p in arms]
+        codes = await _supervise(arms, scenario.duration_s + EXTRA_S)
     finally:
         for p in arms:
             await _stop(p)
