@@ -95,14 +95,14 @@ def check(summary: Mapping[str, Any], scenario: Scenario,
     if c.stiffness_within_f_max:
         fmax = scenario.gains.f_max
         assert fmax is not None
-        bad = [f"{a} {summary['peak_stiffness_force'][a]:.3g} > {fmax[i]:g}"
+        peaks = summary["peak_stiffness_force"]
+        bad = [f"{a}: no cooperative cycles" if peaks[a] is None else f"{a} {peaks[a]:.3g} > {fmax[i]:g}"
                for i, a in enumerate(scenario.axes)
-               if summary["peak_stiffness_force"][a] is None
-               or summary["peak_stiffness_force"][a] > fmax[i] * (1 + FMAX_SLACK)]
+               if peaks[a] is None or peaks[a] > fmax[i] * (1 + FMAX_SLACK)]
         out.append(Check("stiffness force within Fmax on every axis", not bad,
                          "; ".join(bad) or "all within"))
     if c.max_tracking_error_m is not None:
-        worst = max(summary["max_tracking_error"][a] or math.inf
+        worst = max((summary["max_tracking_error"][a] or math.inf)
                     for a in scenario.axes if a in ("x", "y", "z"))
         out.append(Check(f"tracking error < {c.max_tracking_error_m * 1e3:g} mm",
                          worst < c.max_tracking_error_m, f"max {worst * 1e3:.3f} mm"))

@@ -114,3 +114,13 @@ def test_plots_and_summary_files(tmp_path: Path) -> None:
     assert json.loads(out.read_text())["scenario"] == "transport"
     planar_data, planar_sc = _run("planar", 0.001, 0.0)
     assert "rail_force.png" not in {p.name for p in report.write_plots(tmp_path, planar_data, planar_sc)}
+
+
+def test_a_run_without_cooperative_cycles_fails_its_claims_cleanly() -> None:
+    data, sc = _run("insertion", 0.1, 20.0)
+    data["/left/cycle"]["state"][:] = float(State.APPROACH)
+    s = summarize(data, sc, completed=False, duration_s=1.0, loops=LOOPS, reason="left: bus off")
+    assert s["peak_stiffness_force"]["x"] is None
+    results = {c.claim: c for c in check(s, sc)}
+    assert not results["the task completes"].ok and results["the task completes"].detail == "left: bus off"
+    assert results["stiffness force within Fmax on every axis"].detail.startswith("x: no cooperative cycles")
