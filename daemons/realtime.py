@@ -32,6 +32,8 @@ ARM_MODULE = "daemons.arm"
 READY_TIMEOUT_S = 120.0
 #: the daemons get this long beyond the scenario's own duration (rail homing, start-up), s
 EXTRA_S = 180.0
+#: a daemon holding for its lost peer this long is stopped (the operator's part), s
+HOLD_GRACE_S = 2.0
 
 
 def _free_port() -> int:
@@ -65,10 +67,14 @@ def arm_config(side: str, scenario: Scenario, ready: dict[str, Any], out: Path, 
     ])
 
 
-async def _echo(stream: asyncio.StreamReader, prefix: str, sink: Any) -> None:
+async def _echo(stream: asyncio.StreamReader, prefix: str, sink: Any,
+                held: asyncio.Event | None = None) -> None:
     while line := await stream.readline():
-        sink.write(f"{prefix}{line.decode(errors='replace')}")
+        text = line.decode(errors="replace")
+        sink.write(f"{prefix}{text}")
         sink.flush()
+        if held is not None and "-> SAFE_HOLD" in text:
+            held.set()
 
 
 async def _ready(proc: asyncio.subprocess.Process) -> dict[str, Any]:
@@ -94,13 +100,22 @@ async def _stop(proc: asyncio.subprocess.Process, timeout: float = 30.0) -> int:
         return await proc.wait()
 
 
-async def _supervise(arms: Sequence[asyncio.subprocess.Process], deadline_s: float) -> list[int]:
-    """Wait for both daemons. Once one exits (its task done, or a fault), the other gets
-    SIGTERM -- alone it would hold for an operator; past ``deadline_s`` both do."""
+async def _supervise(arms: Sequence[asyncio.subprocess.Process], deadline_s: float,
+                     held: asyncio.Event) -> list[int]:
+    """Wait for both daemons. Once one exits (its task done, or a fault), or one has been
+    holding for its lost peer for ``HOLD_GRACE_S`` (an operator would step in), the daemons
+    still running get SIGTERM: a graceful stop. Past ``deadline_s`` too."""
     waits = [asyncio.ensure_future(p.wait()) for p in arms]
+
+    async def held_long() -> None:
+        await held.wait()
+        await asyncio.sleep(HOLD_GRACE_S)
+
+    watch = asyncio.ensure_future(held_long())
     try:
-        await asyncio.wait(waits, timeout=deadline_s, return_when=asyncio.FIRST_COMPLETED)
+        await asyncio.wait([*waits, watch], timeout=deadline_s, return_when=asyncio.FIRST_COMPLETED)
     finally:
+        watch.cancel()
         for p in arms:
             if p.returncode is None:
                 p.send_signal(signal.SIGTERM)
@@ -117,6 +132,7 @@ async def run_cell(scenario: Scenario, out: Path, *, sink: Any = None) -> dict[s
         stdout=asyncio.subprocess.PIPE)
     arms: list[asyncio.subprocess.Process] = []
     echoes: list[asyncio.Task[None]] = []
+    held = asyncio.Event()
     try:
         ready = await _ready(cell)
         assert cell.stdout is not None
@@ -129,9 +145,9 @@ async def run_cell(scenario: Scenario, out: Path, *, sink: Any = None) -> dict[s
                                                         stdout=asyncio.subprocess.PIPE,
                                                         stderr=asyncio.subprocess.STDOUT)
             assert proc.stdout is not None
-            echoes.append(asyncio.ensure_future(_echo(proc.stdout, f"{side}: ", sink)))
+            echoes.append(asyncio.ensure_future(_echo(proc.stdout, f"{side}: ", sink, held)))
             arms.append(proc)
-        codes = await _supervise(arms, scenario.duration_s + EXTRA_S)
+        codes = await _supervise(arms, scenario.duration_s + EXTRA_S, held)
     finally:
         for p in arms:
             await _stop(p)
