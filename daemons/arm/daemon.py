@@ -233,7 +233,8 @@ class ArmDaemon:
         """The leader raises the shared trigger once both arms have waited ``settle_s``."""
         if not self.leader or self._trigger_at is not None or self.status.state != State.WAIT_TRIGGER:
             return
-        if peer is None or peer.record.state != State.WAIT_TRIGGER:
+        fresh = peer is not None and peer.age_s <= self.scenario.timeline.peer_timeout_s
+        if peer is None or not fresh or peer.record.state != State.WAIT_TRIGGER:
             return
         if self.status.elapsed(t) >= self.scenario.timeline.settle_s:
             self._trigger_at = t + TRIGGER_LEAD_CYCLES * self.scenario.period_s

@@ -13,8 +13,11 @@ the machine below starts in ``APPROACH`` and goes::
 
 and, from any state before STOPPING:
 
-* the peer is stale or gone while the arms depend on each other (WAIT_TRIGGER, COOPERATIVE,
-  HOLD): cooperative motion stops and the arm holds where its trajectory was (SAFE_HOLD);
+* the peer is stale or gone while the arms move the object together (COOPERATIVE, HOLD):
+  cooperative motion stops and the arm holds where its trajectory was (SAFE_HOLD). While
+  waiting for the trigger an arm already holds still, so a peer that is late (still starting
+  up) or gone only keeps the trigger from coming: the leader raises it only on a fresh record
+  of its peer waiting too;
 * a stop request (SIGTERM): ramp to a safe hold, then idle (STOPPING → IDLE);
 * a fault: FAULT, with the reason, from any state. FAULT and IDLE are final.
 
@@ -28,8 +31,8 @@ from dataclasses import dataclass, replace
 from daemons.scenario import Timeline
 from daemons.states import State
 
-#: states in which this arm depends on its peer
-COUPLED = (State.WAIT_TRIGGER, State.COOPERATIVE, State.HOLD)
+#: states in which this arm moves the object with its peer
+COUPLED = (State.COOPERATIVE, State.HOLD)
 FINAL = (State.IDLE, State.FAULT)
 
 

@@ -24,7 +24,7 @@ def _at(state: State, since: float = 0.0, **kw: object) -> TaskStatus:
     (_at(State.WAIT_TRIGGER, 3.0), Observation(4.0), State.WAIT_TRIGGER),
     (_at(State.WAIT_TRIGGER, 3.0), Observation(4.0, trigger_at=4.02), State.WAIT_TRIGGER),
     (_at(State.WAIT_TRIGGER, 3.0), Observation(4.02, trigger_at=4.02), State.COOPERATIVE),
-    (_at(State.WAIT_TRIGGER, 3.0), Observation(4.0, peer_ok=False), State.SAFE_HOLD),
+    (_at(State.WAIT_TRIGGER, 3.0), Observation(4.0, peer_ok=False), State.WAIT_TRIGGER),  # just waits
     (_at(State.COOPERATIVE, 4.0, trigger_at=4.0), Observation(9.99), State.COOPERATIVE),
     (_at(State.COOPERATIVE, 4.0, trigger_at=4.0), Observation(10.0), State.HOLD),
     (_at(State.COOPERATIVE, 4.0, trigger_at=4.0), Observation(5.0, peer_ok=False), State.SAFE_HOLD),
