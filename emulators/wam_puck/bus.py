@@ -71,6 +71,10 @@ class WamBusEmulator:
             plant if plant is not None else InertiaPlant(cfg.initial_q, cfg.inertia, cfg.damping))
         self.own_plant = (plant is None) if own_plant is None else own_plant
         self.arm = ArmModel(self.plant, self.transmission, own_plant=self.own_plant, dt=cfg.physics_dt_s)
+        # the plant's time starts now, not at 0: a control command before run() (pendant,
+        # place) advances the plant to clock.now(), which on a RealClock is the machine's
+        # uptime -- hours of 1 kHz physics steps otherwise
+        self.arm.t = clock.now()
         self.faults = FaultSet(cfg.seed)
         self.wire = WireModel(cfg.timing.bit_rate, stuffing=cfg.timing.stuffing,
                               latency=cfg.timing.reply_latency_s if cfg.timing.enabled else 0.0)

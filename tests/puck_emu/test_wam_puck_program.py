@@ -118,6 +118,34 @@ async def test_control_server_over_tcp() -> None:
     await server.aclose()
 
 
+def test_plant_time_starts_at_construction_not_at_zero() -> None:
+    """A control command before run() advances the plant from the emulator's construction,
+    not from clock time 0 (on a RealClock that is the machine's uptime: hours of steps)."""
+    from emulators.wam_puck.bus import WamBusEmulator
+    from emulators.wam_puck.plant import InertiaPlant
+    from wamcell.clock import SimClock
+    from wamcell.links.memory import MemoryBus
+
+    class Counting(InertiaPlant):
+        steps = 0
+
+        def step(self, dt: float) -> None:
+            Counting.steps += 1
+            super().step(dt)
+
+    async def scenario() -> None:
+        clock = SimClock()
+        await clock.sleep_until(3600.0)
+        cfg = BusConfig()
+        plant = Counting(cfg.initial_q, cfg.inertia, cfg.damping)
+        emu = WamBusEmulator(cfg, MemoryBus().attach("emu"), clock, plant=plant, own_plant=True)
+        await clock.sleep_until(clock.now() + 0.1)
+        assert emu.press("idle")
+        assert 0 < Counting.steps <= round(0.1 / cfg.physics_dt_s) + 1
+
+    run_sim(scenario())
+
+
 async def test_run_prints_one_ready_line_and_serves(tmp_path: Path) -> None:
     log = tmp_path / "bus.log"
     cfg = build_config(_parser().parse_args(["--serve", "socketcand://127.0.0.1:0/can0", "--log", str(log)]))
