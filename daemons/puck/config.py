@@ -22,14 +22,18 @@ class DriverConfig:
     arm: str = "wam7w"
     #: enumeration: a puck is present if its STAT reply arrives within this window
     probe_window_s: float = 0.001
-    #: enumeration passes before giving up on missing arm pucks
+    #: enumeration: one pass over ids 1..31, then arm pucks still missing are asked this
+    #: many times less one, each within ``reply_timeout_s``, before giving up
     enumerate_attempts: int = 3
     #: blocking GET timeout (libbarrett CommunicationsBus::TIMEOUT)
     reply_timeout_s: float = 1.0
-    #: wake: gap between SET STAT = 2 frames, settle time, verify window (libbarrett)
+    #: wake: gap between SET STAT = 2 frames, settle time, verify window per GET STAT (libbarrett)
     wake_gap_s: float = 0.01
     wake_settle_s: float = 1.0
     wake_verify_s: float = 0.05
+    #: after the settle, a silent puck is asked again for this long before it is woken anew
+    #: (our policy: a slow puck or a loaded host; libbarrett gives up after one window)
+    wake_timeout_s: float = 1.0
     #: how often a failed wake / SET verification is retried
     retries: int = 3
     #: waiting for the safety puck to reach IDLE: poll period, give-up time (-1 = forever)
@@ -46,6 +50,9 @@ class DriverConfig:
     safety_poll_cycles: int = 25
     #: this many cycles in a row without a puck's reply → diagnose (E-stop, reset, silence)
     max_missed_cycles: int = 25
+    #: diagnosis after a silence: zero torques out, then each GET (safety MODE, puck STAT)
+    #: waits this long -- not time-critical, and a reply may be late on a loaded host
+    diagnose_timeout_s: float = 0.25
     #: a position reply jumping more than this from the last good one is rejected (corruption)
     max_jump_counts: int = 20000
     #: a puck whose counts stay identical this many cycles under |torque| > stuck_torque is
@@ -60,6 +67,9 @@ class DriverConfig:
         require(len(self.home) == 7, "home", self.home, "7 joint angles, rad")
         require(self.cycle_timeout_s > 0, "cycle_timeout_s", self.cycle_timeout_s, "> 0 s")
         require(self.probe_window_s > 0, "probe_window_s", self.probe_window_s, "> 0 s")
+        require(self.diagnose_timeout_s > 0, "diagnose_timeout_s", self.diagnose_timeout_s, "> 0 s")
+        require(self.wake_verify_s > 0, "wake_verify_s", self.wake_verify_s, "> 0 s")
+        require(self.wake_timeout_s >= 0, "wake_timeout_s", self.wake_timeout_s, ">= 0 s")
         require(self.max_missed_cycles >= 1, "max_missed_cycles", self.max_missed_cycles, ">= 1")
 
 

@@ -3,11 +3,13 @@
 Start-up (:meth:`PuckDriver.start`, reference §4.2-§4.4):
 
 1. enumerate ids 1..31 (GET STAT, ``probe_window_s`` each); GET ROLE, VERS, STAT of each;
+   arm pucks the pass missed are asked again with the blocking timeout;
 2. safety defaults: SET DEF = id, SET LOAD = id, GET STAT for VL1, VL2, TL1, TL2;
 3. wait for the safety puck's IDLE (GET MODE every ``idle_poll_s``; an ACTIVE safety puck
    is asked to go IDLE); GET ZERO;
-4. wake the pucks in monitor (SET STAT = 2, 10 ms apart, 1 s settle, verify STAT = 2;
-   retried), then GET VERS/STAT again to pick each puck's property table;
+4. wake the pucks in monitor (SET STAT = 2, 10 ms apart, 1 s settle, verify STAT = 2 --
+   a silent puck is asked again for up to ``wake_timeout_s``; a puck still in monitor is
+   woken again), then GET VERS/STAT again to pick each puck's property table;
 5. GET POLES of puck 7 (wam7w = 6, wam7g = 8); GET CTS and IPNM per puck → units;
 6. SET MODE = 0 to group 4 (verified per puck);
 7. if ZERO != 1: definePosition(home) = SET IFAULT, SET P = floor(j2pp·home) per puck
@@ -24,7 +26,8 @@ Defined reactions (asserted by the component tests):
 * a missing, late, duplicated or corrupted reply: that puck keeps its last good counts for
   the cycle, the event is counted in :attr:`stats`; a jump over ``max_jump_counts`` is
   rejected as corruption;
-* a puck silent (or rejected) for ``max_missed_cycles`` cycles in a row: diagnose --
+* a puck silent (or rejected) for ``max_missed_cycles`` cycles in a row: zero torques,
+  then diagnose (``diagnose_timeout_s`` per GET) --
   safety MODE = ESTOP → :class:`SafetyFault` (state ESTOP); that puck in monitor →
   :class:`DeviceError` (reset); nothing answers → :class:`LinkTimeout` (bus silent);
 * the safety puck leaving ACTIVE (heartbeat, TL2, VL2, Shift-Idle): torques go to zero,
@@ -178,7 +181,13 @@ class PuckDriver(StartupSteps):
     async def _diagnose(self) -> None:
         silent = self.book.silent()
         self._cancel_poll()
-        mode = await self.client.try_get(SAFETY_ID, "MODE", 0.05)
+        # safe stop first: the diagnosis takes up to a few diagnose_timeout_s, and a puck
+        # keeps applying its last torque until told otherwise (or the heartbeat idles it)
+        self._pt = np.zeros(7)
+        for frame in make_wam_torques(list(self._pt)):
+            await self.client.send(frame)
+        wait = self.cfg.diagnose_timeout_s
+        mode = await self.client.try_get(SAFETY_ID, "MODE", wait)
         if mode is not None:
             self._mode(mode)
         if mode == SafetyMode.ESTOP:
@@ -190,7 +199,7 @@ class PuckDriver(StartupSteps):
             raise LinkTimeout(f"bus silent: no position replies for {self.cfg.max_missed_cycles} cycles "
                               "and no safety reply")
         for n in silent:
-            stat = await self.client.try_get(n, "STAT", 0.05)
+            stat = await self.client.try_get(n, "STAT", wait)
             if stat == Stat.RESET:
                 raise DeviceError(0, f"puck {n} reset to monitor firmware", device=f"puck{n}")
         raise LinkTimeout(f"pucks {silent} gave no usable position for {self.cfg.max_missed_cycles} cycles")
@@ -222,8 +231,10 @@ class PuckDriver(StartupSteps):
         await self._finish_start()
 
     async def _check_definition(self) -> None:
-        got, _ = await self._exchange()
-        lost = [n for i, n in enumerate(ARM) if n in got and self.book.good[i]
+        # directed, blocking reads: a cycle's short window could miss a late reply and so
+        # skip the check for that puck
+        got = {n: await self.client.get_position(n) for n in ARM}
+        lost = [n for i, n in enumerate(ARM) if self.book.good[i]
                 and abs(wrap22(got[n] - self.book.counts[i])) > self.cfg.max_jump_counts]
         if lost:
             self.state = DriverState.FAULT

@@ -92,13 +92,19 @@ class StartupSteps:
         return info
 
     async def _enumerate_arm(self) -> None:
+        """One enumeration pass, then the arm pucks it missed are asked again, each with the
+        blocking ``reply_timeout_s`` (``enumerate_attempts - 1`` times): libbarrett counts a
+        puck whose STAT reply misses the 1 ms window as absent; a late reply (a loaded host,
+        a slow puck) should not end the start-up of a puck the arm needs."""
         needed = {*ARM, SAFETY_ID}
-        for _ in range(max(1, self.cfg.enumerate_attempts)):
-            await self.enumerate()
-            if needed <= self.pucks.keys():
-                return
+        await self.enumerate()
+        for _ in range(max(1, self.cfg.enumerate_attempts) - 1):
+            for n in sorted(needed - self.pucks.keys()):
+                if await self.client.try_get(n, "STAT", self.cfg.reply_timeout_s) is not None:
+                    self.pucks[n] = await self._identify(n)
         missing = sorted(needed - self.pucks.keys())
-        raise DeviceError(len(missing), f"pucks {missing} did not answer the enumeration", device="bus")
+        if missing:
+            raise DeviceError(len(missing), f"pucks {missing} did not answer the enumeration", device="bus")
 
     async def _safety_defaults(self) -> None:
         for name in ("VL1", "VL2", "TL1", "TL2"):  # libbarrett setDefaultSafetyLimits
@@ -143,8 +149,7 @@ class StartupSteps:
                 await self.client.set(n, "STAT", Stat.READY)
                 await self._sleep(self.cfg.wake_gap_s)
             await self._sleep(self.cfg.wake_settle_s)
-            pending = [n for n in pending
-                       if await self.client.try_get(n, "STAT", self.cfg.wake_verify_s) != Stat.READY]
+            pending = [n for n in pending if not await self._awake(n)]
             if not pending:
                 break
         if pending:
@@ -152,6 +157,24 @@ class StartupSteps:
         for n, p in list(self.pucks.items()):
             if p.stat == Stat.RESET:
                 self.pucks[n] = await self._identify(n)
+
+    async def _awake(self, node: int) -> bool:
+        """Whether ``node`` reads STAT = READY after its wake settle time.
+
+        libbarrett reads STAT once with a 50 ms window and throws if it is not 2. We poll
+        (``wake_verify_s`` per GET) for up to ``wake_timeout_s`` while the puck is silent --
+        still booting (a real puck may take longer than the 1 s settle, reference §8 Q12), or
+        its reply is late on a loaded host (a late reply answers the next GET: replies match
+        by sender and property). A puck answering in monitor (STAT 0) lost its wake command:
+        False at once, and the caller wakes it again.
+        """
+        deadline = self.clock.now() + self.cfg.wake_timeout_s
+        while True:
+            stat = await self.client.try_get(node, "STAT", self.cfg.wake_verify_s)
+            if stat is not None:
+                return stat == Stat.READY
+            if self.clock.now() >= deadline:
+                return False
 
     async def _identify_arm(self) -> None:
         poles = await self.client.get(7, "POLES")

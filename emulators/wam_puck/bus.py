@@ -163,6 +163,8 @@ class WamBusEmulator:
         self._torques_changed()
         self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
                        asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
+        if self.own_plant and self.cfg.physics_keep_up_s > 0:
+            self._tasks.append(asyncio.create_task(self._keep_up(), name=f"{self.cfg.name}-physics"))
         try:
             await self._stopped.wait()
         finally:
@@ -190,6 +192,13 @@ class WamBusEmulator:
             pass
         finally:
             self._stopped.set()
+
+    async def _keep_up(self) -> None:
+        """Advance the owned plant between bus events (``physics_keep_up_s``); the fixed step
+        grid makes the result independent of when this runs."""
+        while True:
+            await asyncio.sleep(self.cfg.physics_keep_up_s)  # a loop timer: no spinning
+            self.advance(self.now())
 
     async def _wait(self, delay: float | None) -> None:
         """Until ``delay`` s pass or a frame is queued (loop timers: exact on simulated time,

@@ -154,6 +154,11 @@ class BusConfig:
     brake: float = 0.002
     #: physics sub-step when the emulator owns the stand-in plant, s
     physics_dt_s: float = 0.0005
+    #: the owned plant is also advanced every this many seconds between bus events, so a
+    #: reply after a quiet spell (the host's 1 s wake settle) does not wait for seconds of
+    #: physics to catch up first -- tens of ms on a loaded machine, which a real puck never
+    #: adds to its ~75 µs (0 = advance on bus events only)
+    physics_keep_up_s: float = 0.01
     timing: TimingConfig = TimingConfig()
     pendant: PendantConfig = PendantConfig()
     safety: SafetyConfig = SafetyConfig()
@@ -165,6 +170,7 @@ class BusConfig:
         require(len(self.inertia) == 7 and min(self.inertia) > 0, "inertia", self.inertia, "7 values > 0")
         require(len(self.damping) == 7 and min(self.damping) >= 0, "damping", self.damping, "7 values >= 0")
         require(self.physics_dt_s > 0, "physics_dt_s", self.physics_dt_s, "> 0 s")
+        require(self.physics_keep_up_s >= 0, "physics_keep_up_s", self.physics_keep_up_s, ">= 0 s")
         require(self.motor_vers >= 132, "motor_vers", self.motor_vers, ">= 132 (tabulated firmware)")
         for key, vers in self.vers_overrides.items():
             require(key.isdigit() and 1 <= int(key) <= 14, "vers_overrides", key, "puck ids 1..14")

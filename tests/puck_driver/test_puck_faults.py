@@ -17,6 +17,7 @@ from wamcell.protocols.puck.properties import Kind, property_table
 from wamcell.protocols.puck.states import MotorMode, SafetyMode, Stat
 
 Scenario = Callable[[Cell], Awaitable[None]]
+WAKE = bytes.fromhex("850002000000")  # SET STAT = 2
 
 
 def run(scenario: Scenario, cfg: BusConfig | None = None, dcfg: DriverConfig | None = None) -> None:
@@ -186,9 +187,90 @@ def test_lost_wake_command_is_retried() -> None:
         # after the enumeration, the first STAT frame to puck 3 is its wake command
         cell.emu.inject(fault(kind="tx_loss", puck=3, prop=5, count=1, start_s=0.2))
         await cell.drv.start()
-        wakes = [f.can_id for f in cell.host_frames() if f.data == bytes.fromhex("850002000000")]
+        wakes = [f.can_id for f in cell.host_frames() if f.data == WAKE]
         assert wakes == [1, 2, 3, 4, 5, 6, 7, 3]  # puck 3's wake was lost and re-sent
         assert cell.emu.state()["stats"]["tx_lost"] == 1  # type: ignore[index]
+        await cell.close()
+
+    run_sim(main())
+
+
+def test_late_enumeration_reply_of_an_arm_puck_is_asked_again() -> None:
+    # puck 2 answers STAT 3 ms late, past the 1 ms probe window of every pass: asked again
+    # with the blocking timeout
+    async def main() -> None:
+        cfg = BusConfig(faults=(fault(kind="delay", puck=2, prop=5, value=0.003, count=3),))
+        cell = await open_cell(cfg, start=False)
+        await cell.drv.start()
+        sent = [str(f) for f in cell.host_frames()]
+        assert sent[:31] == [f"{n:03X}#05" for n in range(1, 32)]
+        assert sent[31:].count("002#05") >= 1 and 2 in cell.drv.pucks
+        await cell.close()
+
+    run_sim(main())
+
+
+def test_missing_arm_puck_stops_start_up() -> None:
+    async def main() -> None:
+        cell = await open_cell(BusConfig(faults=(fault(kind="tx_loss", puck=6),)), start=False)
+        with pytest.raises(DeviceError, match=r"pucks \[6\] did not answer"):
+            await cell.drv.start()
+        assert not [f for f in cell.host_frames() if f.can_id in (0x401, 0x402)]  # nothing moved
+        await cell.close()
+
+    run_sim(main())
+
+
+def test_silence_zeroes_torques_before_the_diagnosis() -> None:
+    async def scenario(cell: Cell) -> None:
+        tau = [1.0, 0, 0, 0, 0, 0, 0]
+        await cell.cycles(3, tau)
+        assert cell.emu.motors[0].torque_cmd == -65
+        cell.emu.inject(fault(kind="drop", prop=48))  # no position replies from now on
+        with pytest.raises(LinkTimeout, match="gave no usable position"):
+            await cell.cycles(20, tau)
+        assert cell.emu.motors[0].torque_cmd == 0  # safe stop, before the heartbeat would
+
+    run(scenario, dcfg=DriverConfig(max_missed_cycles=10))
+
+
+def test_slow_waking_puck_is_waited_for_not_given_up() -> None:
+    # the pucks take 1.5 s to boot: silent past libbarrett's 1 s settle + 50 ms window
+    async def main() -> None:
+        cell = await open_cell(BusConfig(wake_time_s=1.5), start=False)
+        await cell.drv.start()
+        wakes = [f.can_id for f in cell.host_frames() if f.data == WAKE]
+        assert wakes == [1, 2, 3, 4, 5, 6, 7]  # waited for, not woken twice
+        assert all(p.stat == Stat.READY for n, p in cell.drv.pucks.items() if n <= 7)
+        await cell.until_active()
+        await cell.close()
+
+    run_sim(main())
+
+
+def test_late_stat_reply_after_wake_is_accepted() -> None:
+    # a loaded host or emulator: puck 1's first STAT reply after the wake comes 80 ms late,
+    # past the 50 ms window; the next GET STAT takes it (replies match by sender, property)
+    async def main() -> None:
+        cfg = BusConfig(faults=(fault(kind="delay", puck=1, prop=5, value=0.08, count=1, start_s=0.2),))
+        cell = await open_cell(cfg, start=False)
+        await cell.drv.start()
+        assert cell.emu.state()["stats"]["delayed"] == 1  # type: ignore[index]
+        assert [f.can_id for f in cell.host_frames() if f.data == WAKE] == [1, 2, 3, 4, 5, 6, 7]
+        await cell.until_active()
+        await cell.close()
+
+    run_sim(main())
+
+
+def test_puck_that_never_wakes_is_reported() -> None:
+    async def main() -> None:
+        cell = await open_cell(BusConfig(wake_time_s=30.0), start=False)
+        with pytest.raises(DeviceError, match=r"failed to wake pucks \[1, 2, 3, 4, 5, 6, 7\]"):
+            await cell.drv.start()
+        # woken once per round (a waking puck ignores the repeats), nothing moved
+        assert [f.can_id for f in cell.host_frames() if f.data == WAKE] == [*range(1, 8)] * 3
+        assert not [f for f in cell.host_frames() if f.can_id in (0x401, 0x402)]  # no torques
         await cell.close()
 
     run_sim(main())

@@ -61,6 +61,17 @@ def test_wake_is_silent_then_main_firmware() -> None:
     run(s)
 
 
+def test_plant_keeps_up_between_frames() -> None:
+    # after a quiet second the plant is already (nearly) at the present: the next reply
+    # does not first integrate a second of physics
+    async def s(h: Host) -> None:
+        await h.wake(*range(1, 8))
+        await h.clock.sleep_until(h.clock.now() + 1.0)
+        assert h.clock.now() - h.emu.arm.t <= h.emu.cfg.physics_keep_up_s + h.emu.cfg.physics_dt_s
+
+    run(s)
+
+
 def test_one_reply_per_get_per_addressed_puck_none_for_set_or_torques() -> None:
     async def s(h: Host) -> None:
         replies = await h.ask(puck.make_get(4, 5, group=True))
