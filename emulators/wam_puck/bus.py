@@ -71,6 +71,10 @@ class WamBusEmulator:
             plant if plant is not None else InertiaPlant(cfg.initial_q, cfg.inertia, cfg.damping))
         self.own_plant = (plant is None) if own_plant is None else own_plant
         self.arm = ArmModel(self.plant, self.transmission, own_plant=self.own_plant, dt=cfg.physics_dt_s)
+        # the plant's time starts now, not at 0: a control command before run() (pendant,
+        # place) advances the plant to clock.now(), which on a RealClock is the machine's
+        # uptime -- hours of 1 kHz physics steps otherwise
+        self.arm.t = clock.now()
         self.faults = FaultSet(cfg.seed)
         self.wire = WireModel(cfg.timing.bit_rate, stuffing=cfg.timing.stuffing,
                               latency=cfg.timing.reply_latency_s if cfg.timing.enabled else 0.0)
@@ -159,6 +163,8 @@ class WamBusEmulator:
         self._torques_changed()
         self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
                        asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
+        if self.own_plant and self.cfg.physics_keep_up_s > 0:
+            self._tasks.append(asyncio.create_task(self._keep_up(), name=f"{self.cfg.name}-physics"))
         try:
             await self._stopped.wait()
         finally:
@@ -186,6 +192,13 @@ class WamBusEmulator:
             pass
         finally:
             self._stopped.set()
+
+    async def _keep_up(self) -> None:
+        """Advance the owned plant between bus events (``physics_keep_up_s``); the fixed step
+        grid makes the result independent of when this runs."""
+        while True:
+            await asyncio.sleep(self.cfg.physics_keep_up_s)  # a loop timer: no spinning
+            self.advance(self.now())
 
     async def _wait(self, delay: float | None) -> None:
         """Until ``delay`` s pass or a frame is queued (loop timers: exact on simulated time,
