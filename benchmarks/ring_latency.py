@@ -6,11 +6,13 @@ Definition. A writer process (``python -m shm_ring run``, node 1) publishes one 
 for every record, the moment it became *readable from its ring slot* — what a control cycle
 polling ``ring.slot(1)`` / ``ring.require(1)`` would get: the node stamps ``received_at`` on
 the receive thread right after decoding and checking the record and immediately before the
-one reference assignment that makes it visible (see ``shm_ring.node``, "Threading"). The
+one reference assignment that makes it visible (see ``shm_ring.receive``). The
 latency is ``received_at - timestamp``: encode, the zenoh put (SHM buffer or TCP), zenoh's
 delivery to its callback thread, the copy and the decode. Both sides read the same
 CLOCK_MONOTONIC, so the difference is the one-way latency. The first 100 records are warm-up
-and heartbeats are not counted.
+and heartbeats are not counted. The writer paces its cycles like the arm daemon (the last
+``--writer-spin`` = 0.3 ms before each deadline busy-waits, ``ArmConfig.spin_s``); this reader
+is idle between records, so each record wakes it cold (the worst case for the reader).
 
 Two placements, pinned with ``os.sched_setaffinity`` (ARCHITECTURE "Timing": waking a thread
 on the other vCPU costs 40-50 us): both processes on one core, and on two cores. Prints one
@@ -25,7 +27,7 @@ ordinary time-shared processes competing with whatever else loads the machine (n
 ``uptime`` with every figure).
 
     PYTHONPATH=$PWD python benchmarks/ring_latency.py [--samples 2000] [--no-shm]
-        [--no-lowlatency] [--unixsock] [--fifo PRIO]
+        [--no-lowlatency] [--unixsock] [--fifo PRIO] [--writer-spin S]
 """
 
 from __future__ import annotations

@@ -42,8 +42,7 @@ from wamcell.errors import LinkError, LinkTimeout, PeerError, ProtocolError
 class RingNode:
     """One node of the replicated memory (see module doc).
 
-    Loop thread only, except :meth:`on_record` (any one thread at a time per call; see the
-    module doc).
+    Loop thread only, except :meth:`on_record`, which any thread may call (module doc).
     """
 
     def __init__(self, config: RingConfig, backend: RingBackend, clock: Clock,
