@@ -19,15 +19,15 @@ on the other vCPU costs 40-50 us): both processes on one core, and on two cores.
 line per placement, then the worse placement's ``median_us=`` and, last, ``p99_us=``.
 
 The transport is the ring's default configuration (``ZenohConfig``) unless told otherwise:
-``--no-shm`` plain bytes instead of SHM buffers, ``--no-lowlatency`` zenoh's ordinary (queued,
-QoS) transport instead of ``lowlatency``, ``--unixsock`` a unix-socket endpoint instead of
+``--no-shm`` plain bytes instead of SHM buffers, ``--lowlatency`` zenoh's low-latency
+transport instead of the ordinary (queued) one, ``--unixsock`` a unix-socket endpoint instead of
 ``tcp/127.0.0.1``. ``--fifo PRIO`` runs both processes under ``SCHED_FIFO`` at ``PRIO``, as
 the shipped systemd unit runs the daemon (``CPUSchedulingPolicy=fifo``); without it they are
 ordinary time-shared processes competing with whatever else loads the machine (note
 ``uptime`` with every figure).
 
     PYTHONPATH=$PWD python benchmarks/ring_latency.py [--samples 2000] [--no-shm]
-        [--no-lowlatency] [--unixsock] [--fifo PRIO] [--writer-spin S]
+        [--lowlatency] [--unixsock] [--fifo PRIO] [--writer-spin S]
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ async def measure(placement: str, writer_cpu: int, reader_cpu: int, a: argparse.
                   workdir: Path) -> Figures:
     """One run: a writer child on ``writer_cpu``, this process reading on ``reader_cpu``."""
     os.sched_setaffinity(0, {reader_cpu})
-    lowlatency = not a.no_lowlatency
+    lowlatency = a.lowlatency
     cfg = RingConfig(node_id=0, nodes=(0, 1), name="bench", stale_after_s=1.0, watch_period_s=0.1,
                      heartbeat_s=0.2,
                      zenoh=ZenohConfig(listen=(_listen(a, workdir, placement),),
@@ -91,7 +91,7 @@ async def measure(placement: str, writer_cpu: int, reader_cpu: int, a: argparse.
     async with RingNode(cfg, backend, RealClock(spin_s=0)) as node:
         node.add_listener(on_record)
         [endpoint] = backend.locators()
-        flags = ["--no-shm"] * a.no_shm + ["--no-lowlatency"] * (not lowlatency)
+        flags = ["--no-shm"] * a.no_shm + ["--lowlatency"] * lowlatency
         writer = await asyncio.create_subprocess_exec(
             sys.executable, "-m", "shm_ring", "run", "--node", "1", "--name", "bench",
             "--connect", endpoint, "--cycles", str(a.samples + WARMUP), "--period", "0.002",
@@ -126,7 +126,7 @@ async def main_async(a: argparse.Namespace) -> int:
                 results.append(fig)
     finally:
         os.sched_setaffinity(0, cpus)
-    transport = ("tcp" if a.no_shm else "shm") + ("" if a.no_lowlatency else "+lowlatency") \
+    transport = ("tcp" if a.no_shm else "shm") + ("+lowlatency" if a.lowlatency else "") \
         + ("+unixsock" if a.unixsock else "")
     sched = f"fifo:{a.fifo}" if a.fifo else "other"
     print(f"transport={transport} sched={sched} load1={os.getloadavg()[0]:.2f} summary=worse placement")
@@ -139,8 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     p.add_argument("--samples", type=int, default=2000, help="records per placement (2 ms apart)")
     p.add_argument("--no-shm", action="store_true", help="plain TCP instead of zenoh shared memory")
-    p.add_argument("--no-lowlatency", action="store_true",
-                   help="zenoh's ordinary transport (tx queue, QoS) instead of lowlatency")
+    p.add_argument("--lowlatency", action="store_true",
+                   help="zenoh's low-latency transport (ZenohConfig.lowlatency)")
     p.add_argument("--unixsock", action="store_true", help="a unix-socket endpoint instead of TCP")
     p.add_argument("--writer-spin", type=float, default=0.0003, metavar="S",
                    help="the writer's final busy-wait before each cycle, s (the daemon's spin_s)")

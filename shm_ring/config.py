@@ -43,23 +43,25 @@ class ZenohConfig:
     ``lease_s``: zenoh's transport lease; a peer that goes silent without closing its socket
     (cable pulled, host frozen) has its liveliness token dropped after at most this long.
     A killed process closes its socket at once, so its token goes within milliseconds.
-    ``express`` sends each record without batching (it matters only for the ordinary
-    transport). ``lowlatency`` (default on) selects zenoh's low-latency transport: ``put``
-    writes the record to the socket on the calling thread instead of queueing it for zenoh's
-    tx thread, one thread wake-up less on the write->visible path (measured: benchmarks/
-    ring_latency.py). What it costs, and why that is acceptable here: QoS is off (zenoh
-    requires it; a ring carries one kind of traffic, priorities buy nothing);
-    ``congestion_control=DROP`` no longer applies, so a peer that stops reading while its
-    socket stays open could block ``publish`` once the kernel's socket buffer is full —
-    bounded by ``lease_s``, after which zenoh closes the session (at 500 Hz a 1 s lease is
-    ~170 kB, far below loopback buffers); no fragmentation, so a message must fit one batch
-    (records are 292 bytes); ARCHITECTURE's rare hangs were with 64 KiB messages. Both
-    nodes must enable it, else zenoh falls back to the ordinary transport (still works).
+    ``express`` sends each record at once, without waiting to batch it with others.
+    ``lowlatency`` (off by default) selects zenoh's low-latency transport: ``put`` writes the
+    record to the socket on the calling thread instead of queueing it for zenoh's tx thread,
+    one thread wake-up less on the write->visible path (with a ``unixsock-stream`` endpoint
+    ~50 us lower median measured; over TCP no clear gain; benchmarks/ring_latency.py). Why it
+    is not the default: in that mode ``congestion_control=DROP`` does not apply and the write
+    blocks the caller — the control loop — while the socket buffer is full, until the lease
+    expires. A pulled cable fills it within tenths of a second at 500 Hz: with it on, the
+    netns test saw a node's loop frozen for 0.66 s, and a node publishing to a SIGSTOPped peer
+    (30 s lease) stayed blocked in ``publish``; the ordinary transport drops records instead
+    (its worst 50-record burst to the stopped peer took 7 ms). Also, QoS must be
+    off with it (zenoh's rule); no fragmentation (records are 292 bytes); ARCHITECTURE notes
+    rare hangs with it and large messages. Nodes that disagree fall back to the ordinary
+    transport (tested).
     ``shared_memory`` sends every record through a zenoh SHM buffer (ARCHITECTURE: SHM on one
     host). For a 292-byte record that is not faster than the bytes themselves (the benchmark
     measures ``--no-shm`` 20-40 us lower median); it is kept as the specified transport.
-    On one host, a ``unixsock-stream/<path>`` endpoint is faster than ``tcp/127.0.0.1``
-    (no TCP stack on the path: 50-70 us lower median measured).
+    On one host, a ``unixsock-stream/<path>`` endpoint is faster than ``tcp/127.0.0.1`` (no
+    TCP stack on the path: 20-50 us lower median measured).
     ``clean_stale_shm``: at start, remove ``/dev/shm/*.zenoh`` segments that no live process
     maps or holds open and that are older than ``stale_shm_min_age_s`` (left by killed
     processes).
@@ -71,7 +73,7 @@ class ZenohConfig:
     shm_pool_bytes: int = 64 * 1024
     lease_s: float = 1.0
     express: bool = True
-    lowlatency: bool = True
+    lowlatency: bool = False
     open_timeout_s: float = 5.0
     key_prefix: str = "wamcell/ring"
     clean_stale_shm: bool = True

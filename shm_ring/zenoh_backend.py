@@ -52,11 +52,11 @@ def zenoh_settings(cfg: ZenohConfig) -> dict[str, Any]:
         "connect/retry": {"period_init_ms": retry_ms, "period_max_ms": 8 * retry_ms,
                           "period_increase_factor": 2},
         "transport/shared_memory/enabled": cfg.shared_memory,
-        # The lease bounds how long a silent peer keeps its liveliness token, and how long a
-        # lowlatency put can block on a peer that stopped reading (ZenohConfig doc).
+        # The lease bounds how long a silent peer keeps its liveliness token (and how long a
+        # lowlatency put can block on a peer that stopped reading; ZenohConfig doc).
         "transport/link/tx/lease": round(cfg.lease_s * 1000),
-        # lowlatency: put writes on the caller's thread, no tx-queue hop (ZenohConfig doc);
-        # zenoh refuses it with QoS on, so QoS goes off with it.
+        # lowlatency (opt-in): put writes on the caller's thread, no tx-queue hop, but blocks
+        # when the socket is full (ZenohConfig doc); zenoh refuses it with QoS on.
         "transport/unicast/lowlatency": cfg.lowlatency,
         "transport/unicast/qos/enabled": not cfg.lowlatency,
         # Read-only admin space, only when a port is left to the OS ("tcp/...:0"): it is how

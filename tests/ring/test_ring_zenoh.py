@@ -38,11 +38,11 @@ def test_settings_are_explicit_unicast_peer_only() -> None:
     assert s["transport/shared_memory/enabled"] is True and s["transport/link/tx/lease"] == 1000
     # No endpoints given means none: zenoh's default would listen on every interface.
     assert zenoh_settings(ZenohConfig())["listen/endpoints"] == []
-    # Low-latency transport by default; zenoh needs QoS off for it.
-    assert s["transport/unicast/lowlatency"] is True and s["transport/unicast/qos/enabled"] is False
-    ordinary = zenoh_settings(ZenohConfig(lowlatency=False))
-    assert ordinary["transport/unicast/lowlatency"] is False
-    assert ordinary["transport/unicast/qos/enabled"] is True
+    # The ordinary transport by default (a full socket drops, never blocks the loop);
+    # low latency on request, with QoS off as zenoh requires.
+    assert s["transport/unicast/lowlatency"] is False and s["transport/unicast/qos/enabled"] is True
+    fast = zenoh_settings(ZenohConfig(lowlatency=True))
+    assert fast["transport/unicast/lowlatency"] is True and fast["transport/unicast/qos/enabled"] is False
     # The (read-only) admin space is on only to learn an OS-chosen port.
     assert s["adminspace/enabled"] is True and s["adminspace/permissions"]["write"] is False
     assert zenoh_settings(ZenohConfig(listen=("tcp/127.0.0.1:7447",)))["adminspace/enabled"] is False
@@ -118,9 +118,9 @@ async def test_lowlatency_and_ordinary_nodes_still_meet_over_a_unix_socket(spawn
     # A config mismatch must not silently split the ring: zenoh falls back to the ordinary
     # transport. Over a unix-socket endpoint, the faster choice on one host.
     endpoint = f"unixsock-stream/{tmp_path / 'ring.sock'}"
-    child = await spawn("--node", "1", "--listen", endpoint, "--no-lowlatency", "--echo")
+    child = await spawn("--node", "1", "--listen", endpoint, "--echo")
     assert (await child.event("ready"))["locators"] == [endpoint]
-    cfg = _cfg(0, connect=(endpoint,))
+    cfg = _cfg(0, connect=(endpoint,), lowlatency=True)
     async with RingNode(cfg, ZenohBackend(cfg.zenoh, cfg.name), RealClock(spin_s=0)) as node:
         await node.wait_for_peers(timeout=20)
         node.publish(1, ArmState(object_pos=(7.0, 0.0, 0.0)))
