@@ -14,8 +14,10 @@ and heartbeats are not counted. The writer paces its cycles like the arm daemon 
 ``--writer-spin`` = 0.3 ms before each deadline busy-waits, ``ArmConfig.spin_s``); this reader
 is idle between records, so each record wakes it cold (the worst case for the reader).
 
-Two placements, pinned with ``os.sched_setaffinity`` (ARCHITECTURE "Timing": waking a thread
-on the other vCPU costs 40-50 us): both processes on one core, and on two cores. Prints one
+Two placements, every thread of each process pinned (ARCHITECTURE "Timing": waking a thread
+on the other vCPU costs 40-50 us): both processes on one core, and on two cores. (Before, only
+this process's main thread moved: its zenoh threads, started in the first placement, stayed
+on the writer's core, so "cross core" was in part the same core.) Prints one
 line per placement, then the worse placement's ``median_us=`` and, last, ``p99_us=``.
 
 The transport is the ring's default configuration (``ZenohConfig``) unless told otherwise:
@@ -34,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import os
 import statistics
 import sys
@@ -71,10 +74,22 @@ def _listen(a: argparse.Namespace, workdir: Path, placement: str) -> str:
     return "tcp/127.0.0.1:0"
 
 
+def pin_process(cpus: set[int]) -> None:
+    """Pin every thread of this process to ``cpus``.
+
+    ``sched_setaffinity(0, ...)`` pins only the calling thread (and threads it starts later);
+    zenoh's runtime threads live for the whole process, started during the first placement,
+    so without this the reader's zenoh threads would stay on the first placement's CPU.
+    """
+    for tid in os.listdir("/proc/self/task"):
+        with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+            os.sched_setaffinity(int(tid), cpus)
+
+
 async def measure(placement: str, writer_cpu: int, reader_cpu: int, a: argparse.Namespace,
                   workdir: Path) -> Figures:
     """One run: a writer child on ``writer_cpu``, this process reading on ``reader_cpu``."""
-    os.sched_setaffinity(0, {reader_cpu})
+    pin_process({reader_cpu})
     lowlatency = a.lowlatency
     cfg = RingConfig(node_id=0, nodes=(0, 1), name="bench", stale_after_s=1.0, watch_period_s=0.1,
                      heartbeat_s=0.2,
@@ -125,7 +140,7 @@ async def main_async(a: argparse.Namespace) -> int:
                 print(fig.line(), flush=True)
                 results.append(fig)
     finally:
-        os.sched_setaffinity(0, cpus)
+        pin_process(set(cpus))
     transport = ("tcp" if a.no_shm else "shm") + ("+lowlatency" if a.lowlatency else "") \
         + ("+unixsock" if a.unixsock else "")
     sched = f"fifo:{a.fifo}" if a.fifo else "other"
