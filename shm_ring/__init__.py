@@ -13,6 +13,7 @@ daemon uses::
 
 Modules: :mod:`~shm_ring.record` (the versioned record codec), :mod:`~shm_ring.trigger`
 (the triggered ramp, pure), :mod:`~shm_ring.node` (slots, liveliness, trigger adoption),
+:mod:`~shm_ring.receive` (decode and store an arrival on the transport's thread),
 :mod:`~shm_ring.memory` and :mod:`~shm_ring.zenoh_backend` (transports),
 :mod:`~shm_ring.shmclean` (stale ``/dev/shm`` segments). zenoh is imported only when a zenoh
 backend is made.

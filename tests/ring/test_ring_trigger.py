@@ -102,5 +102,7 @@ def test_cycle_offset_median_resists_outliers() -> None:
     assert est.value == 2.0
     est.reset()
     assert est.value is None
+    est.add(3.0)           # the cached median follows every change
+    assert est.value == 3.0 and est.value == 3.0
     with pytest.raises(ValueError):
         CycleOffset(0)
