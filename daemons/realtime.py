@@ -61,7 +61,7 @@ def arm_config(side: str, scenario: Scenario, ready: dict[str, Any], out: Path, 
         f"candump = {json.dumps(str(out / f'can-{side}.log'))}",
         f"result = {json.dumps(str(out / f'{side}-result.json'))}",
         "probe_window_s = 0.02", f"cycle_timeout_s = {0.9 * scenario.period_s}",
-        f"rail_timeout_s = {max(0.02, 10 * scenario.period_s)}",
+        f"rail_timeout_s = {max(0.02, 10 * scenario.period_s)}", "rail_command_timeout_s = 10.0",
         "[ring]", f"node_id = {node}", f"period_s = {scenario.period_s}", "heartbeat_s = 0.005",
         "[ring.zenoh]", zenoh, "",
     ])
@@ -129,6 +129,7 @@ async def run_cell(scenario: Scenario, out: Path, *, sink: Any = None) -> dict[s
     py = sys.executable
     cell = await asyncio.create_subprocess_exec(
         py, "-m", CELL_MODULE, "--scenario", scenario.source, "--truth", str(out / "truth.mcap"),
+        "--period", str(max(0.01, scenario.period_s)),
         stdout=asyncio.subprocess.PIPE)
     arms: list[asyncio.subprocess.Process] = []
     echoes: list[asyncio.Task[None]] = []

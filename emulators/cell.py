@@ -146,6 +146,7 @@ class CellOptions:
     grasp_below: float = 0.02    #: ... once every joint is slower than this, rad/s
     servo_period_s: float = 0.001  #: the Galil's TM sample time
     parked_m: float = 0.05       #: emulated rails: the sled starts this far from home, m
+    rest_period_s: float = 0.0005  #: how often a resting arm is put back in place, s
     rail_kp: float = 2.7e5       #: PT-mode servo of the rail stand-in, N/m ...
     rail_kd: float = 9.0e3       #: ... and N·s/m (~60 rad/s for a 75 kg sled)
 
@@ -276,7 +277,7 @@ class SimCell:
                     q[layout.q_slice] = self.config_q0(i)
                     v[layout.v_slice] = 0.0
             p.set_state(q, v)
-            t += p.substep
+            t += max(p.substep, self.options.rest_period_s)
             await self.clock.sleep_until(t)
             p.sync()
 

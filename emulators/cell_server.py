@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from emulators.cell import SIDES, SimCell
+from emulators.cell import SIDES, CellOptions, SimCell
 from wamcell.clock import RealClock
 from wamcell.errors import WamcellError
 from wamcell.telemetry import CELL_TRUTH, TelemetryWriter
@@ -27,7 +27,10 @@ from wamcell.telemetry import CELL_TRUTH, TelemetryWriter
 
 async def serve(scenario: Path, truth: Path | None, period_s: float, log_dir: Path | None) -> None:
     clock = RealClock(spin_s=0.0)
-    cell = SimCell(scenario, clock, devices="emulated", log_dir=log_dir)
+    # in real time a resting arm is put back every 2 ms, not every substep: it leaves the CPU
+    # to the devices while the rails home
+    cell = SimCell(scenario, clock, CellOptions(rest_period_s=0.002), devices="emulated",
+                   log_dir=log_dir)
     home = {s: [round(float(x), 9) for x in cell.plant.joint_positions(i)] for i, s in enumerate(SIDES)}
     await cell.start()
     stop = asyncio.Event()

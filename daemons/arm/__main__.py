@@ -78,7 +78,7 @@ def rail_config(cfg: ArmConfig, scenario: Scenario) -> RailConfig:
     r = scenario.rail
     return RailConfig(url=cfg.galil, name=cfg.side, counts_per_m=r.counts_per_m, speed=r.speed,
                       accel=r.accel, decel=r.decel, home_speed=r.home_speed, initial_pa=r.initial_pa,
-                      cycle_timeout_s=cfg.rail_timeout_s)
+                      cycle_timeout_s=cfg.rail_timeout_s, command_timeout_s=cfg.rail_command_timeout_s)
 
 
 def _reload_gains(cfg: ArmConfig) -> Gains:

@@ -46,6 +46,8 @@ class ArmConfig:
     cycle_timeout_s: float = 0.0015
     #: per-cycle wait for the Galil's TPX;PA reply, s
     rail_timeout_s: float = 0.02
+    #: wait for the Galil's reply to any other command (homing polls, configuration), s
+    rail_command_timeout_s: float = 1.0
     ring: RingConfig = field(default_factory=RingConfig)
 
     @property
