@@ -38,13 +38,14 @@ time never has to mean the same thing on two clocks. A raised trigger stays rais
 daemon never withdraws it (its fault record carries none; that is not a withdrawal).
 
 **Freshness.** ``PeerView.age_s`` is the time since the peer's last *cycling* record arrived
-(this node's clock). The ring repeats a record as a heartbeat while its writer is not cycling;
-before the peer's first cycle (it is still homing its rail or starting its pucks) those
-heartbeats count -- the peer is alive and in STARTUP, so a waiting arm keeps waiting -- but once
-the peer has cycled, only cycling records do: a peer whose control loop has stopped goes
-stale although its process still heartbeats. A peer whose liveliness dropped (process gone,
-lease expired) has age ``inf``. A malformed or incompatible record, or another node writing
-this node's slot, raises :class:`~wamcell.errors.ProtocolError` (the daemon goes safe).
+(this node's clock); the ring's heartbeats (repeats while a writer is not cycling) do not count,
+so a peer whose control loop has stopped goes stale although its process lives on. Before the
+peer's first cycle -- it is still homing its rail or starting its pucks -- a peer whose node is
+up (liveliness) has age 0 and state STARTUP, so an arm waiting at its grasp pose keeps waiting
+for it instead of giving up; without liveliness its heartbeats' age is used. A peer whose
+liveliness dropped (process gone, lease expired) has age ``inf``. A malformed or incompatible
+record, or another node writing this node's slot, raises :class:`~wamcell.errors.ProtocolError`
+(the daemon goes safe).
 """
 
 from __future__ import annotations
@@ -221,10 +222,14 @@ class ShmRingPort:
         rec = view.record
         if rec is None or view.received_at is None:
             return None
-        now = self.node.clock.now()
-        age = now - (view.received_at if self._live_at is None else self._live_at)
         if view.alive is False:
             age = math.inf
+        elif self._live_at is not None:
+            age = self.node.clock.now() - self._live_at
+        elif view.alive:
+            age = 0.0  # not cycling yet, but its node is up: starting (rail homing, pucks)
+        else:  # a transport without liveliness: its heartbeats
+            age = self.node.clock.now() - view.received_at
         return PeerView(self._convert(rec), age)
 
     def _convert(self, rec: RingRecord) -> PeerRecord:

@@ -37,9 +37,7 @@ SIDES = (("left", "right", 0), ("right", "left", 1))
 
 
 def _ports(clock: SimClock, memory: MemoryRing, period: float = 0.002) -> tuple[ShmRingPort, ShmRingPort]:
-    # heartbeats (before a peer's first cycle) must come faster than the scenario's peer timeout
-    left, right = (make_ring_port(RingConfig(node_id=i, transport="memory", period_s=period,
-                                             watch_period_s=0.005, heartbeat_s=0.005), clock,
+    left, right = (make_ring_port(RingConfig(node_id=i, transport="memory", period_s=period), clock,
                                   side=side, peer_side=other, memory=memory)
                    for side, other, i in SIDES)
     return left, right

@@ -1,0 +1,98 @@
+"""``wamcell-arm --config left.toml [--set KEY=VALUE ...]``: one arm's control daemon.
+
+Reads the daemon config (:mod:`daemons.arm.config`) and its scenario, opens the ring, the CAN
+bus and the Galil, runs the task of thesis A.3 at the scenario's rate
+(:mod:`daemons.arm.app`) and exits with
+
+====  ==============================================================================
+0     the task completed (through HOLD to its graceful stop)
+1     it ended without completing: stopped (SIGTERM), or holding after a lost peer
+2     bad arguments, config or scenario (nothing was started)
+3     a fault took the arm safe (the reason is logged)
+4     could not start: CAN, the Galil, the ring, or no peer within ``loop.peer_wait_s``
+====  ==============================================================================
+
+Under systemd (``daemons/systemd/wamcell-arm@.service``, ``Type=notify``) it sends READY=1 once
+start-up is done, STATUS= on every task transition, WATCHDOG=1 from the control loop and
+STOPPING=1 at the end. SIGTERM (and SIGINT) stop it gracefully; SIGHUP reloads the impedance
+gains from the scenario file after validating them. Logs go to stdout (:mod:`daemons.logsetup`).
+
+``--check`` loads and validates the config and the scenario, prints the effective config and
+exits (0, or 2 with the reason).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import dataclasses
+import json
+import signal
+import sys
+from collections.abc import Callable, Coroutine
+from typing import Any
+
+from daemons import logsetup
+from daemons.arm.app import EXIT_CONFIG, ArmProcess
+from daemons.arm.config import ArmConfig, load, load_scenario, scenario_path
+from daemons.scenario import Scenario
+from wamcell.config import config_arguments
+from wamcell.errors import ConfigError
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="wamcell-arm", description=__doc__.splitlines()[0])
+    config_arguments(ap)
+    ap.add_argument("--check", action="store_true", help="validate, print the effective config, exit")
+    return ap.parse_args(argv)
+
+
+async def run(cfg: ArmConfig, scenario: Scenario, path: str) -> int:
+    """Run one arm daemon until its task ends; the exit code."""
+    proc = ArmProcess(cfg, scenario, path)
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        loop.add_signal_handler(sig, proc.request_stop, sig.name)
+    loop.add_signal_handler(signal.SIGHUP, proc.request_reload)
+    try:
+        return (await proc.run()).code
+    finally:
+        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+            loop.remove_signal_handler(sig)
+
+
+def _runner(use_uvloop: bool) -> Callable[[Coroutine[Any, Any, int]], int]:
+    factory = None
+    if use_uvloop:
+        try:
+            import uvloop
+        except ImportError:
+            pass
+        else:
+            factory = uvloop.new_event_loop
+
+    def go(main: Coroutine[Any, Any, int]) -> int:
+        with asyncio.Runner(loop_factory=factory) as runner:
+            return runner.run(main)
+    return go
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(sys.argv[1:] if argv is None else argv)
+    try:
+        cfg = load(args.config, args.overrides)
+        logsetup.configure(cfg.log_level, cfg.log_format)
+        path = scenario_path(cfg, args.config)
+        scenario = load_scenario(cfg, args.config)
+    except ConfigError as e:
+        print(f"wamcell-arm: {e}", file=sys.stderr)
+        return EXIT_CONFIG
+    if args.check:
+        print(json.dumps({"config": dataclasses.asdict(cfg), "scenario": scenario.source,
+                          "period_s": scenario.period_s}, indent=2, default=str))
+        return 0
+    return _runner(cfg.loop.uvloop)(run(cfg, scenario, path))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
