@@ -1,14 +1,333 @@
-"""Real-time runs: the emulated cell and both arm daemons as separate processes (see run.py)."""
+"""``wamcell run --realtime``: the emulated cell and both arm daemons as separate processes.
+
+For each scenario, in ``OUT/NAME``:
+
+1. the emulated cell, ``python -m emulators.cell_server --scenario FILE --truth cell.mcap``
+   (plant, grasp operator, both puck buses over socketcand, both Galils over TCP, all on
+   127.0.0.1 ephemeral ports); its ready line gives the URLs and where each arm rests;
+2. ``left.toml`` and ``right.toml`` written (:func:`arm_config`) and both ``wamcell-arm``
+   processes started (``python -m daemons.arm --config ...``): the left one's zenoh ring node
+   listens on ``tcp/127.0.0.1:0``, and the right one connects to the port the left reports --
+   explicit endpoints, no scouting;
+3. supervision with a progress line: once one daemon ends, the other is asked for its graceful
+   stop (SIGTERM), as the simulated runner does; past the deadline both are; a Ctrl-C stops
+   everything in order;
+4. the cell stopped, and the same outputs as ``--sim``: telemetry (``left.mcap``,
+   ``right.mcap``, ``cell.mcap``, ``can-*.log``), the plots and ``summary.json`` (with the
+   daemons' cycle statistics under ``"realtime"``), then the cycle statistics printed: period
+   and compute time min/mean/max/stdev, missed release points, overruns, puck and ring
+   latencies.
+
+Times in the outputs are seconds from the first control cycle of either arm (the daemons and
+the cell share ``time.monotonic`` on one host).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import asyncio
+import contextlib
+import json
+import signal
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
+from daemons import report
+from daemons.run import Outcome, Progress, side_by_side
 from daemons.scenario import Scenario
+from daemons.summary import check, summarize
+from daemons.telemetry import Arrays, read
+from wamcell.errors import WamcellError
+
+SIDES = ("left", "right")
+#: allowance for process start-up, rail homing and puck start-up before the task's own time, s
+START_ALLOWANCE_S = 90.0
+RUN_MARGIN_S = 30.0
+#: how long a daemon may take for its graceful stop before it is killed, s
+STOP_GRACE_S = 20.0
+#: the rail homes at the scenario's top speed here (A.3's 2000 counts/s takes minutes), counts/s
+HOME_SPEED = 100_000
+HOME_HV = 8_000
 
 
-def run_realtime(scenarios: Sequence[Scenario], out: Path) -> int:
-    """Not yet available: needs the puck and Galil emulators serving their wires."""
-    print("wamcell run --realtime: the CAN and Galil emulators are not in this build yet")
-    return 2
+#: daemon log lines that move the progress display before the task's first transition
+PROGRESS_MARKERS = (("peer ", "homing"), ("start-up done", "approach"))
+
+
+@dataclass(frozen=True)
+class Options:
+    period_s: float = 0.0          #: 0 = the scenario's control period
+    #: the daemons' final busy-wait before each release point: none by default here, where
+    #: three processes share two cores and a spinning one takes CPU the others need
+    spin_s: float = 0.0
+    plots: bool = True
+    extra: tuple[str, ...] = ()    #: more ``--set`` overrides for both daemons
+
+
+@dataclass
+class Status:
+    """What the progress line shows, from the children's lines."""
+
+    states: dict[str, str] = field(default_factory=lambda: dict.fromkeys(SIDES, "starting"))
+    cell: str = ""
+
+
+def _toml(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(value)
+
+
+def dump_toml(tables: Mapping[str, Any]) -> str:
+    """A TOML document of scalars, arrays and (nested) tables."""
+    head = [f"{k} = {_toml(v)}" for k, v in tables.items() if not isinstance(v, Mapping)]
+    out = "\n".join(head) + "\n"
+
+    def section(prefix: str, table: Mapping[str, Any]) -> str:
+        text = f"\n[{prefix}]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in table.items()
+                                           if not isinstance(v, Mapping))
+        return text + "".join(section(f"{prefix}.{k}", v) for k, v in table.items() if isinstance(v, Mapping))
+    return out + "".join(section(k, v) for k, v in tables.items() if isinstance(v, Mapping))
+
+
+def arm_config(side: str, scenario: Scenario, cell: Mapping[str, str], out: Path, *,
+               ring: Mapping[str, Any], period_s: float = 0.0, spin_s: float = 0.0) -> dict[str, Any]:
+    """The daemon config of ``side`` against the emulated cell whose ready line is ``cell``."""
+    return {
+        "side": side, "scenario": str(Path(scenario.source).resolve()), "log_format": "plain",
+        "can": {"url": cell[f"{side}.can"]},
+        # enumeration over socketcand through a busy emulator takes more than the 1 ms of a bus
+        "pucks": {"home": [float(x) for x in cell[f"{side}.home"].split(",")], "probe_window_s": 0.02},
+        "rail": {"url": cell[f"{side}.galil"], "home_speed": HOME_SPEED, "home_hv": HOME_HV},
+        "ring": {"node_id": SIDES.index(side), "name": "rt",
+                 **{k: v for k, v in ring.items() if k != "zenoh"}, "zenoh": ring.get("zenoh", {})},
+        "telemetry": {"mcap": str(out / f"{side}.mcap"), "candump": str(out / f"can-{side}.log"),
+                      "result": str(out / f"{side}.json")},
+        "loop": {"period_s": period_s, "spin_s": spin_s},
+    }
+
+
+def parse_ready(line: str) -> dict[str, str]:
+    """``cell_server ready a=1 b=x`` -> ``{"a": "1", "b": "x"}``."""
+    return dict(w.split("=", 1) for w in line.split() if "=" in w)
+
+
+class RealtimeRun:
+    """One scenario in real time (see module doc)."""
+
+    def __init__(self, scenario: Scenario, out: Path, opts: Options) -> None:
+        self.scenario, self.out, self.opts = scenario, out, opts
+        self.progress = Progress(scenario.name)
+        self.status = Status()
+        self.loop_t0 = 0.0
+        from daemons.procs import Proc
+
+        source = str(Path(scenario.source).resolve())
+        self.cell = Proc("cell", "emulators.cell_server",
+                         ["--scenario", source, "--truth", str(out / "cell.mcap")],
+                         log=out / "cell.log", on_line=self._line)
+        self.arms = {s: Proc(s, "daemons.arm", ["--config", str(out / f"{s}.toml"), *opts.extra],
+                             log=out / f"{s}.log", on_line=self._line) for s in SIDES}
+
+    def _line(self, name: str, line: str) -> None:
+        if name == "cell":
+            if line.startswith("cell t="):
+                self.status.cell = " ".join(w for w in line.split() if w.startswith(("grasped=", "contact=")))
+        elif f"{name}: " in line:
+            for marker, state in PROGRESS_MARKERS:
+                if marker in line:
+                    self.status.states[name] = state
+            if " -> " in line:
+                self.status.states[name] = line.split(" -> ", 1)[1].split(" ", 1)[0].lower()
+        if " WARNING " in line or " ERROR " in line:
+            self.progress.stream.write(("\n" if self.progress.tty else "") + f"  [{name}] {line}\n")
+        if name != "cell" or line.startswith("cell t="):
+            loop = asyncio.get_running_loop()
+            states = " ".join(f"{s}={self.status.states[s]:<12}" for s in SIDES)
+            self.progress.show(loop.time() - self.loop_t0, f"{states} {self.status.cell}")
+
+    async def run(self) -> dict[str, dict[str, Any]]:
+        """Run the processes; the daemons' result files by side."""
+        self.loop_t0 = asyncio.get_running_loop().time()
+        await self.cell.start()
+        try:
+            ready = await self.cell.wait_line(r"^cell_server ready .*", 120.0)
+            cell = parse_ready(ready.group(0))
+            await self._start_arms(cell)
+            await self._supervise()
+        finally:
+            for arm in self.arms.values():
+                await arm.stop(STOP_GRACE_S)
+            await self.cell.stop(10.0)
+        states = " ".join(f"{s}={self.status.states[s]}" for s in SIDES)
+        self.progress.show(asyncio.get_running_loop().time() - self.loop_t0, states, final=True)
+        results = {}
+        for side in SIDES:
+            path = self.out / f"{side}.json"
+            results[side] = json.loads(path.read_text()) if path.exists() else {
+                "side": side, "exit": self.arms[side].returncode, "completed": False,
+                "reason": f"no result file (exit {self.arms[side].returncode})", "loop": {}}
+        return results
+
+    async def _start_arms(self, cell: Mapping[str, str]) -> None:
+        sc, out = self.scenario, self.out
+        period = self.opts.period_s
+        (out / "left.toml").write_text(dump_toml(arm_config(
+            "left", sc, cell, out, ring={"zenoh": {"listen": ["tcp/127.0.0.1:0"]}}, period_s=period,
+            spin_s=self.opts.spin_s)))
+        left = self.arms["left"]
+        await left.start()
+        m = await left.wait_line(r"ring node 0 listening on (\S+)", 120.0)
+        (out / "right.toml").write_text(dump_toml(arm_config(
+            "right", sc, cell, out, ring={"zenoh": {"connect": [m.group(1)]}}, period_s=period,
+            spin_s=self.opts.spin_s)))
+        await self.arms["right"].start()
+
+    async def _supervise(self) -> None:
+        deadline = START_ALLOWANCE_S + self.scenario.duration_s + RUN_MARGIN_S
+        waits = {asyncio.ensure_future(p.wait()): side for side, p in self.arms.items()}
+        try:
+            _, pending = await asyncio.wait(waits, timeout=deadline, return_when=asyncio.FIRST_COMPLETED)
+            for arm in self.arms.values():  # one ended (or the deadline): the other stops gracefully
+                arm.send(signal.SIGTERM)
+            if pending:
+                await asyncio.wait(pending, timeout=STOP_GRACE_S)
+        finally:
+            for w in waits:
+                w.cancel()
+            await asyncio.gather(*waits, return_exceptions=True)
+
+
+def merge(out: Path) -> dict[str, Arrays]:
+    """Telemetry of the three processes as one ``{topic: {field: array}}``, times shifted so
+    that 0 is the first control cycle of either arm (truth before it dropped)."""
+    data: dict[str, Arrays] = {}
+    for name in ("left.mcap", "right.mcap", "cell.mcap"):
+        if (out / name).exists():
+            with contextlib.suppress(WamcellError, ValueError, OSError):
+                data.update(read(out / name))
+    firsts = [data[t]["t"][0] for t in ("/left/cycle", "/right/cycle") if t in data and data[t]["t"].size]
+    t0 = min(firsts) if firsts else 0.0
+    for topic, arrays in data.items():
+        keep = arrays["t"] >= t0
+        data[topic] = {k: (v[keep] if v.shape[:1] == keep.shape else v) for k, v in arrays.items()}
+        data[topic]["t"] = data[topic]["t"] - t0
+    return data
+
+
+def cycle_table(results: Mapping[str, Mapping[str, Any]]) -> str:
+    """The daemons' cycle statistics, one row per figure, µs unless said."""
+    rows: list[tuple[str, ...]] = [("", *SIDES)]
+
+    def val(side: str, *path: str) -> str:
+        v: Any = results[side]
+        for p in path:
+            v = v.get(p) if isinstance(v, Mapping) else None
+        return "-" if v is None else (f"{v:.0f}" if isinstance(v, float) else str(v))
+
+    rows += [("exit", *(val(s, "exit") for s in SIDES)),
+             ("completed", *(val(s, "completed") for s in SIDES)),
+             ("rate (Hz)", *(val(s, "loop", "rate_hz") for s in SIDES)),
+             ("cycles", *(val(s, "loop", "cycles") for s in SIDES)),
+             ("missed release points", *(val(s, "loop", "missed") for s in SIDES)),
+             ("overruns", *(val(s, "loop", "overruns") for s in SIDES))]
+    for what in ("period", "compute", "lateness"):
+        for stat in ("min", "mean", "max", "stdev"):
+            rows.append((f"{what} {stat}", *(val(s, "loop", f"{what}_{stat}_us") for s in SIDES)))
+    rows += [("puck reply latency p50", *(val(s, "pucks", "latency_p50_us") for s in SIDES)),
+             ("puck reply latency p99", *(val(s, "pucks", "latency_p99_us") for s in SIDES)),
+             ("puck cycles missing replies", *(val(s, "pucks", "missed_cycles") for s in SIDES)),
+             ("rail exchanges late (cycles)", *(val(s, "rail", "late") for s in SIDES)),
+             ("rail timeouts", *(val(s, "rail", "timeouts") for s in SIDES)),
+             ("ring latency mean", *(val(s, "ring", "latency_us", "mean") for s in SIDES)),
+             ("ring latency max", *(val(s, "ring", "latency_us", "max") for s in SIDES))]
+    widths = [max(len(r[i]) for r in rows) for i in range(3)]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows)
+
+
+def finish(scenario: Scenario, out: Path, results: Mapping[str, Mapping[str, Any]], *,
+           others: dict[str, dict[str, Any]], plots: bool) -> Outcome:
+    """summary.json and the plots of one real-time run, as the simulated runner writes them."""
+    data = merge(out)
+    completed = all(bool(results[s].get("completed")) for s in SIDES)
+    reason = "; ".join(f"{s}: {results[s].get('reason', '')}" for s in SIDES
+                       if not results[s].get("completed"))
+    left = data.get("/left/cycle")
+    duration = float(left["t"][-1] - left["t"][0]) if left is not None and left["t"].size else 0.0
+    loops = {s: dict(results[s].get("loop", {})) for s in SIDES}
+    if left is None or not left["t"].size:
+        summary: dict[str, Any] = {"scenario": scenario.name, "completed": False, "reason": reason,
+                                   "duration_s": 0.0, "cycles": 0, "missed_cycles": 0}
+    else:
+        summary = summarize(data, scenario, completed=completed, duration_s=duration, loops=loops,
+                            reason=reason)
+        summary["checks"] = [vars(c) for c in check(summary, scenario, others)]
+        if plots:
+            report.write_plots(out, data, scenario)
+    summary.setdefault("checks", [])
+    summary["mode"] = "realtime"
+    summary["realtime"] = {s: dict(results[s]) for s in SIDES}
+    report.write_summary(out / "summary.json", summary)
+    return Outcome(scenario, out, summary, (), data)
+
+
+async def _run_all(scenarios: Sequence[Scenario], out: Path, opts: Options) -> list[Outcome]:
+    outcomes: list[Outcome] = []
+    done: dict[str, dict[str, Any]] = {}
+    for sc in scenarios:
+        if sc.kind != "cell":
+            print(f"{sc.name}: a {sc.kind} scenario has no cell to run in real time; use --sim")
+            continue
+        where = out / sc.name
+        where.mkdir(parents=True, exist_ok=True)
+        run = RealtimeRun(sc, where, opts)
+        task = asyncio.ensure_future(run.run())
+        loop = asyncio.get_running_loop()
+        loop.add_signal_handler(signal.SIGINT, task.cancel)
+        loop.add_signal_handler(signal.SIGTERM, task.cancel)
+        try:
+            results = await task
+        finally:
+            loop.remove_signal_handler(signal.SIGINT)
+            loop.remove_signal_handler(signal.SIGTERM)
+        o = finish(sc, where, results, others=done, plots=opts.plots)
+        print(f"\n{sc.name}: cycle statistics of the arm daemons (µs)\n{cycle_table(results)}\n")
+        done[sc.name] = o.summary
+        outcomes.append(o)
+    return outcomes
+
+
+def run_realtime(scenarios: Sequence[Scenario], out: Path, opts: Options | None = None) -> int:
+    """Run ``scenarios`` one after the other in real time; 0 if every check passed."""
+    opts = opts or Options()
+    try:
+        outcomes = asyncio.run(_run_all(scenarios, out, opts))
+    except asyncio.CancelledError:
+        print("wamcell run --realtime: interrupted", file=sys.stderr)
+        return 130
+    except WamcellError as e:
+        print(f"wamcell run --realtime: {e}", file=sys.stderr)
+        return 2
+    if not outcomes:
+        return 2
+    for o in outcomes:  # comparisons with runs made later in the same invocation
+        if o.scenario.checks.harder_than and "peak_stiffness_force" in o.summary:
+            others = {x.scenario.name: x.summary for x in outcomes}
+            o.summary["checks"] = [vars(c) for c in check(o.summary, o.scenario, others)]
+            report.write_summary(o.out / "summary.json", o.summary)
+    full = [o for o in outcomes if "peak_stiffness_force" in o.summary]
+    if len(full) > 1 and opts.plots:
+        runs = {o.scenario.name: (o.data, o.scenario) for o in full}
+        report.write_comparison(out / "constant_vs_variable.png", runs)
+    if full:
+        print(side_by_side(full))
+    print(f"\nwritten to {out}/")
+    ok = bool(full) and len(full) == len(outcomes) and all(c["ok"] for o in full for c in o.summary["checks"])
+    return 0 if ok else 1
+

@@ -228,6 +228,8 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     ap.add_argument("--devices", choices=("emulated", "direct"), default="emulated",
                     help="--sim only: the arms' pucks on emulated CAN buses (default), or the "
                          "daemons reading the plant directly")
+    ap.add_argument("--period", type=float, default=0.0, metavar="S",
+                    help="--realtime only: the daemons' control period, s (default: the scenario's)")
     ap.add_argument("-v", "--verbose", action="store_true", help="log the daemons' transitions")
     return ap.parse_args(list(argv))
 
@@ -240,9 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scenarios = [load_named(n) for n in names]
         if args.realtime:
-            from daemons.realtime import run_realtime
+            from daemons.realtime import Options, run_realtime
 
-            return run_realtime(scenarios, args.out)
+            return run_realtime(scenarios, args.out, Options(period_s=args.period, plots=not args.no_plots))
         outcomes: list[Outcome] = []
         done: dict[str, dict[str, Any]] = {}
         for sc in scenarios:

@@ -187,10 +187,14 @@ class SimCell:
         """Where arm ``arm``'s joints start (true angles), rad."""
         return tuple((self.config.left, self.config.right)[arm].q0)
 
-    async def start(self) -> None:
+    async def start(self, *, direct_rails: bool = True) -> None:
+        """Start the plant's clock, the grasp operator, the buses and (``direct_rails``) the
+        rail stand-ins; without them the rails are someone else's (``emulators.cell_server``
+        puts a Galil 1816 emulator on each)."""
         self.plant.attach_clock(self.clock.now)
+        rails = self.rails.values() if direct_rails else ()
         self._tasks = [asyncio.ensure_future(self._operator()),
-                       *(asyncio.ensure_future(r.servo()) for r in self.rails.values()),
+                       *(asyncio.ensure_future(r.servo()) for r in rails),
                        *(asyncio.ensure_future(b.run()) for b in self.buses.values())]
         if self.buses:
             self._tasks.append(asyncio.ensure_future(self._rest_until_active()))

@@ -38,6 +38,8 @@ from daemons.arm.config import ArmConfig
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
+from daemons.arm.ports import Rail
+from daemons.arm.railport import PipelinedRail
 from daemons.arm.ring import ShmRingPort
 from daemons.puck.driver import PuckDriver
 from daemons.rail.driver import RailDriver
@@ -112,6 +114,7 @@ class ArmProcess:
         self.ring: ShmRingPort | None = None
         self.pucks: DriverPucks | None = None
         self.rail: RailDriver | None = None
+        self.pipeline: PipelinedRail | None = None
         self.outcome: Outcome | None = None
         self._main: asyncio.Task[Any] | None = None
         self._tasks: set[asyncio.Task[None]] = set()
@@ -145,6 +148,8 @@ class ArmProcess:
         self._main = asyncio.current_task()
         outcome = await self._run()
         self.outcome = outcome
+        if self.daemon is not None and self.daemon.loop.cycles:
+            self.log.info("%s: %s", self.cfg.side, self.daemon.loop.stats().line())
         self._write_result(outcome)
         level = logging.INFO if outcome.code == EXIT_COMPLETED else logging.WARNING
         self.log.log(level, "%s: exit %d (%s): %s", self.cfg.side, outcome.code, EXIT_CODES[outcome.code],
@@ -200,8 +205,12 @@ class ArmProcess:
         stack.push_async_callback(_quietly, link.aclose)
         self.pucks = DriverPucks(PuckDriver(link, self.clock, cfg.pucks))
         self.rail = RailDriver(cfg.rail.driver_config(sc, f"{cfg.side} rail"), clock=self.clock)
-        stack.push_async_callback(_quietly, self.rail.aclose)
-        self.daemon = ArmDaemon(sc, cfg.side, clock=self.clock, pucks=self.pucks, rail=self.rail,
+        rail: Rail = self.rail
+        if cfg.rail.pipelined:
+            self.pipeline = PipelinedRail(self.rail, max_timeouts=cfg.rail.late_timeouts)
+            rail = self.pipeline
+        stack.push_async_callback(_quietly, self.pipeline.aclose if self.pipeline else self.rail.aclose)
+        self.daemon = ArmDaemon(sc, cfg.side, clock=self.clock, pucks=self.pucks, rail=rail,
                                 ring=self.ring, law=ImpedanceLaw(sc, cfg.side), leader=cfg.is_leader,
                                 estimator=KalmanEstimator(sc), telemetry=tel, notifier=self.notifier,
                                 log=self.log)
@@ -210,7 +219,7 @@ class ArmProcess:
     async def _safe(self) -> None:
         """After a cancelled start-up: stop the sled, idle the pucks (best effort)."""
         if self.rail is not None and self.rail.stream is not None:
-            await _quietly(self.rail.safe_stop)
+            await _quietly(self.pipeline.stop if self.pipeline is not None else self.rail.safe_stop)
         if self.pucks is not None:
             await _quietly(self.pucks.idle)
 
@@ -233,6 +242,8 @@ class ArmProcess:
             out["pucks"] = self.pucks.driver.stats.summary()
         if self.rail is not None:
             out["rail"] = {"reconnects": self.rail.reconnects}
+            if self.pipeline is not None:
+                out["rail"].update(late=self.pipeline.late, timeouts=self.pipeline.timeouts)
         if self.ring is not None:
             lat = self.ring.latency.summary()
             out["ring"] = {**vars(self.ring.node.stats), "latency_us": {

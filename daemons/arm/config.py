@@ -63,9 +63,13 @@ class CanSection:
 class RailSection:
     """This arm's Galil: where it is and the driver's timing. Speeds, counts and the initial
     position are the scenario's ``[rail]``; ``home_speed`` > 0 overrides the scenario's homing
-    speed (counts/s: thesis A.3 homes at 2000 counts/s, minutes from the far end of the track)."""
+    speed (counts/s: thesis A.3 homes at 2000 counts/s, minutes from the far end of the track).
+    ``pipelined``: keep one ``TPX;PA`` in flight instead of awaiting it inside the cycle
+    (:mod:`daemons.arm.railport`); ``late_timeouts``: that many driver timeouts in a row fault."""
 
     url: str = "/dev/galilpci0"
+    pipelined: bool = True
+    late_timeouts: int = 2
     home_speed: int = 0
     home_hv: int = 256
     cycle_timeout_s: float = 0.02
@@ -78,6 +82,7 @@ class RailSection:
 
     def __post_init__(self) -> None:
         require(bool(self.url), "url", self.url, "tcp://HOST:PORT, a serial/pty path or /dev/galilpci0")
+        require(self.late_timeouts >= 1, "late_timeouts", self.late_timeouts, "an integer >= 1")
         require(self.home_speed >= 0, "home_speed", self.home_speed, "counts/s >= 0 (0 = the scenario's)")
 
     def driver_config(self, scenario: Scenario, name: str) -> RailConfig:
