@@ -36,7 +36,7 @@ from typing import Any
 
 from daemons import report
 from daemons.run import Outcome, Progress, side_by_side
-from daemons.scenario import Scenario
+from daemons.scenario import Scenario, load
 from daemons.summary import check, summarize
 from daemons.telemetry import Arrays, read
 from wamcell.errors import WamcellError
@@ -62,6 +62,12 @@ class Options:
     #: the daemons' final busy-wait before each release point: none by default here, where
     #: three processes share two cores and a spinning one takes CPU the others need
     spin_s: float = 0.0
+    #: > 0: the peer timeout of the scenario's timeline for this run, s (a derived scenario file
+    #: is written into the output folder); stalls of a loaded host can exceed the scenarios' 20 ms
+    peer_timeout_s: float = 0.0
+    #: > 0: the cell and both daemons under SCHED_FIFO at this priority (needs CAP_SYS_NICE;
+    #: the kernel's RT throttling still leaves 5 % of each core to everyone else)
+    rt_priority: int = 0
     plots: bool = True
     extra: tuple[str, ...] = ()    #: more ``--set`` overrides for both daemons
 
@@ -96,8 +102,21 @@ def dump_toml(tables: Mapping[str, Any]) -> str:
     return out + "".join(section(k, v) for k, v in tables.items() if isinstance(v, Mapping))
 
 
+def scenario_file(scenario: Scenario, out: Path, opts: Options) -> Path:
+    """The scenario file the processes read: the scenario's own, or one derived from it in
+    ``out`` (``extends`` it, overriding what ``opts`` asks for)."""
+    source = Path(scenario.source).resolve()
+    if not opts.peer_timeout_s:
+        return source
+    path = out / "scenario.toml"
+    path.write_text(f"# {scenario.name} for a real-time run on this host\n" + dump_toml(
+        {"extends": str(source), "timeline": {"peer_timeout_s": opts.peer_timeout_s}}))
+    return path
+
+
 def arm_config(side: str, scenario: Scenario, cell: Mapping[str, str], out: Path, *,
-               ring: Mapping[str, Any], period_s: float = 0.0, spin_s: float = 0.0) -> dict[str, Any]:
+               ring: Mapping[str, Any], period_s: float = 0.0, spin_s: float = 0.0,
+               rt_priority: int = 0) -> dict[str, Any]:
     """The daemon config of ``side`` against the emulated cell whose ready line is ``cell``."""
     return {
         "side": side, "scenario": str(Path(scenario.source).resolve()), "log_format": "plain",
@@ -109,7 +128,7 @@ def arm_config(side: str, scenario: Scenario, cell: Mapping[str, str], out: Path
                  **{k: v for k, v in ring.items() if k != "zenoh"}, "zenoh": ring.get("zenoh", {})},
         "telemetry": {"mcap": str(out / f"{side}.mcap"), "candump": str(out / f"can-{side}.log"),
                       "result": str(out / f"{side}.json")},
-        "loop": {"period_s": period_s, "spin_s": spin_s},
+        "loop": {"period_s": period_s, "spin_s": spin_s, "rt_priority": rt_priority},
     }
 
 
@@ -128,9 +147,11 @@ class RealtimeRun:
         self.loop_t0 = 0.0
         from daemons.procs import Proc
 
-        source = str(Path(scenario.source).resolve())
+        source = str(scenario_file(scenario, out, opts))
+        self.scenario = load(source)
         self.cell = Proc("cell", "emulators.cell_server",
-                         ["--scenario", source, "--truth", str(out / "cell.mcap")],
+                         ["--scenario", source, "--truth", str(out / "cell.mcap"),
+                          "--rt-priority", str(opts.rt_priority)],
                          log=out / "cell.log", on_line=self._line)
         self.arms = {s: Proc(s, "daemons.arm", ["--config", str(out / f"{s}.toml"), *opts.extra],
                              log=out / f"{s}.log", on_line=self._line) for s in SIDES}
@@ -180,13 +201,13 @@ class RealtimeRun:
         period = self.opts.period_s
         (out / "left.toml").write_text(dump_toml(arm_config(
             "left", sc, cell, out, ring={"zenoh": {"listen": ["tcp/127.0.0.1:0"]}}, period_s=period,
-            spin_s=self.opts.spin_s)))
+            spin_s=self.opts.spin_s, rt_priority=self.opts.rt_priority)))
         left = self.arms["left"]
         await left.start()
         m = await left.wait_line(r"ring node 0 listening on (\S+)", 120.0)
         (out / "right.toml").write_text(dump_toml(arm_config(
             "right", sc, cell, out, ring={"zenoh": {"connect": [m.group(1)]}}, period_s=period,
-            spin_s=self.opts.spin_s)))
+            spin_s=self.opts.spin_s, rt_priority=self.opts.rt_priority)))
         await self.arms["right"].start()
 
     async def _supervise(self) -> None:
@@ -236,7 +257,8 @@ def cycle_table(results: Mapping[str, Mapping[str, Any]]) -> str:
              ("rate (Hz)", *(val(s, "loop", "rate_hz") for s in SIDES)),
              ("cycles", *(val(s, "loop", "cycles") for s in SIDES)),
              ("missed release points", *(val(s, "loop", "missed") for s in SIDES)),
-             ("overruns", *(val(s, "loop", "overruns") for s in SIDES))]
+             ("overruns", *(val(s, "loop", "overruns") for s in SIDES)),
+             ("process CPU (fraction of a core)", *(f"{results[s].get('cpu', 0):.2f}" for s in SIDES))]
     for what in ("period", "compute", "lateness"):
         for stat in ("min", "mean", "max", "stdev"):
             rows.append((f"{what} {stat}", *(val(s, "loop", f"{what}_{stat}_us") for s in SIDES)))
@@ -296,7 +318,7 @@ async def _run_all(scenarios: Sequence[Scenario], out: Path, opts: Options) -> l
         finally:
             loop.remove_signal_handler(signal.SIGINT)
             loop.remove_signal_handler(signal.SIGTERM)
-        o = finish(sc, where, results, others=done, plots=opts.plots)
+        o = finish(run.scenario, where, results, others=done, plots=opts.plots)
         print(f"\n{sc.name}: cycle statistics of the arm daemons (µs)\n{cycle_table(results)}\n")
         done[sc.name] = o.summary
         outcomes.append(o)

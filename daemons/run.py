@@ -230,6 +230,11 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
                          "daemons reading the plant directly")
     ap.add_argument("--period", type=float, default=0.0, metavar="S",
                     help="--realtime only: the daemons' control period, s (default: the scenario's)")
+    ap.add_argument("--peer-timeout", type=float, default=0.0, metavar="S",
+                    help="--realtime only: the peer timeout of the scenarios' timeline, s "
+                         "(default: the scenario's)")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="--realtime only: run the cell and the daemons under SCHED_FIFO at priority N")
     ap.add_argument("-v", "--verbose", action="store_true", help="log the daemons' transitions")
     return ap.parse_args(list(argv))
 
@@ -244,7 +249,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.realtime:
             from daemons.realtime import Options, run_realtime
 
-            return run_realtime(scenarios, args.out, Options(period_s=args.period, plots=not args.no_plots))
+            opts = Options(period_s=args.period, peer_timeout_s=args.peer_timeout,
+                           rt_priority=args.rt_priority, plots=not args.no_plots)
+            return run_realtime(scenarios, args.out, opts)
         outcomes: list[Outcome] = []
         done: dict[str, dict[str, Any]] = {}
         for sc in scenarios:

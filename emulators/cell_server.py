@@ -23,7 +23,9 @@ file (:mod:`emulators.cell_truth`, the report's ``/cell/truth`` channel). SIGINT
 it cleanly (exit 0); a bad scenario exits 2.
 
 CPU (two cores for the cell and two daemons): the clock never spins (``RealClock(spin_s=0)``),
-the loop is uvloop when installed, and the puck emulators' reply pacing is off by default --
+the loop is asyncio's own (measured here: an idle cell takes 26 % of a core on it, 65 % on
+uvloop, whose millisecond timers wake the 1 kHz servo tasks early so they spin through the
+loop; ``--uvloop`` to compare), and the puck emulators' reply pacing is off by default --
 pacing replies to the modelled bus time needs timer precision a shared core does not give
 (the wire model still computes its times). ``--pace`` turns it on.
 """
@@ -33,6 +35,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import os
 import signal
 import sys
 import time
@@ -60,7 +63,8 @@ class Options:
     truth_period_s: float = 0.004
     status_period_s: float = 1.0
     pace: bool = False
-    uvloop: bool = True
+    uvloop: bool = False
+    rt_priority: int = 0
 
 
 class CellServer:
@@ -76,6 +80,8 @@ class CellServer:
         self.t0 = 0.0
         self._tasks: list[asyncio.Task[None]] = []
         self._cpu = (time.monotonic(), time.process_time())
+        self._lag = 0.0  # the event loop's worst lateness since the last status line, s
+        self._said = dict.fromkeys(SIDES, 0)  # safety transitions already printed
 
     async def start(self) -> None:
         cell = self.cell
@@ -94,6 +100,7 @@ class CellServer:
         self.t0 = self.clock.now()
         await cell.start(direct_rails=False)
         self._tasks = [asyncio.ensure_future(d.run()) for d, _ in self.galil.values()]
+        self._tasks.append(asyncio.ensure_future(self._watch_lag()))
         if self.opts.truth:
             self.truth = TruthWriter(self.opts.truth, epoch_ns=time.time_ns() - time.monotonic_ns())
             self._tasks.append(asyncio.ensure_future(self._record_truth()))
@@ -116,8 +123,27 @@ class CellServer:
         wall, cpu = time.monotonic(), time.process_time()
         load = (cpu - self._cpu[1]) / max(wall - self._cpu[0], 1e-9)
         self._cpu = (wall, cpu)
+        lag, self._lag = self._lag, 0.0
         return (f"cell t={rec['t'] - self.t0:.1f}s grasped={grasped} contact={rec['contact_force']:.1f}N "
-                f"{rails} {hosts} cpu={load:.0%}")
+                f"{rails} {hosts} cpu={load:.0%} lag={lag * 1e3:.1f}ms")
+
+    def safety_lines(self) -> list[str]:
+        """New safety-puck transitions (``cell safety left IDLE: heartbeat: ...``), once each."""
+        out = []
+        for side, bus in self.cell.buses.items():
+            moves = bus.safety.transitions
+            for t, mode, reason in moves[self._said[side]:]:
+                out.append(f"cell safety {side} {mode} at t={t - self.t0:.3f}s: {reason}")
+            self._said[side] = len(moves)
+        return out
+
+    async def _watch_lag(self) -> None:
+        """How late a 5 ms timer fires: the loop's responsiveness (replies wait as long)."""
+        loop = asyncio.get_running_loop()
+        while True:
+            t = loop.time()
+            await asyncio.sleep(0.005)
+            self._lag = max(self._lag, loop.time() - t - 0.005)
 
     async def _record_truth(self) -> None:
         assert self.truth is not None
@@ -154,6 +180,8 @@ async def run(opts: Options) -> int:
         while not stop.is_set():
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(stop.wait(), opts.status_period_s)
+            for line in server.safety_lines():
+                _say(line)
             _say(server.status_line())
     finally:
         await server.stop()
@@ -175,11 +203,18 @@ def parse(argv: list[str]) -> Options:
     ap.add_argument("--truth-period", type=float, default=0.004, help="s between truth records")
     ap.add_argument("--status-period", type=float, default=1.0, help="s between status lines")
     ap.add_argument("--pace", action="store_true", help="pace puck replies to the modelled bus time")
-    ap.add_argument("--no-uvloop", action="store_true", help="the default asyncio loop")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="run under SCHED_FIFO at priority N (needs CAP_SYS_NICE)")
+    ap.add_argument("--uvloop", action="store_true",
+                    help="run on uvloop (its millisecond timers wake sub-ms sleepers early: the "
+                         "servo and plant tasks then spin through the loop, ~2.5x the CPU)")
     ns = ap.parse_args(argv)
     if not (ns.truth_period > 0 and ns.status_period > 0):
         ap.error("periods must be > 0")
-    return Options(ns.scenario, ns.truth, ns.truth_period, ns.status_period, ns.pace, not ns.no_uvloop)
+    if not 0 <= ns.rt_priority <= 99:
+        ap.error("--rt-priority: 0 (off) or 1..99")
+    return Options(ns.scenario, ns.truth, ns.truth_period, ns.status_period, ns.pace, ns.uvloop,
+                   ns.rt_priority)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -187,6 +222,12 @@ def main(argv: list[str] | None = None) -> int:
     if not Path(opts.scenario).is_file():
         print(f"cell_server: no scenario file {opts.scenario}", file=sys.stderr)
         return EXIT_CONFIG
+    if opts.rt_priority:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(opts.rt_priority))
+        except OSError as e:
+            print(f"cell_server: --rt-priority {opts.rt_priority}: {e}", file=sys.stderr)
+            return EXIT_CONFIG
     factory = None
     if opts.uvloop:
         with contextlib.suppress(ImportError):

@@ -27,6 +27,7 @@ import argparse
 import asyncio
 import dataclasses
 import json
+import os
 import signal
 import sys
 from collections.abc import Callable, Coroutine
@@ -77,6 +78,11 @@ def _runner(use_uvloop: bool) -> Callable[[Coroutine[Any, Any, int]], int]:
     return go
 
 
+def realtime_scheduling(priority: int) -> None:
+    """``SCHED_FIFO`` at ``priority`` for this process (threads started later inherit it)."""
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse(sys.argv[1:] if argv is None else argv)
     try:
@@ -87,6 +93,12 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"wamcell-arm: {e}", file=sys.stderr)
         return EXIT_CONFIG
+    if cfg.loop.rt_priority:
+        try:
+            realtime_scheduling(cfg.loop.rt_priority)
+        except OSError as e:
+            print(f"wamcell-arm: loop.rt_priority = {cfg.loop.rt_priority}: {e}", file=sys.stderr)
+            return EXIT_CONFIG
     if args.check:
         print(json.dumps({"config": dataclasses.asdict(cfg), "scenario": scenario.source,
                           "period_s": scenario.period_s}, indent=2, default=str))

@@ -37,10 +37,10 @@ from daemons.arm.adapters import DriverPucks
 from daemons.arm.config import ArmConfig
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
-from daemons.arm.estimator import KalmanEstimator
 from daemons.arm.ports import Rail
 from daemons.arm.railport import PipelinedRail
 from daemons.arm.ring import ShmRingPort
+from daemons.arm.rtestimator import VariableRateKalman
 from daemons.puck.driver import PuckDriver
 from daemons.rail.driver import RailDriver
 from daemons.scenario import Gains, Scenario, load_named
@@ -118,6 +118,7 @@ class ArmProcess:
         self.outcome: Outcome | None = None
         self._main: asyncio.Task[Any] | None = None
         self._tasks: set[asyncio.Task[None]] = set()
+        self._cpu0 = (time.monotonic(), time.process_time())
 
     # -- signals
     def request_stop(self, why: str = "SIGTERM") -> None:
@@ -212,7 +213,7 @@ class ArmProcess:
         stack.push_async_callback(_quietly, self.pipeline.aclose if self.pipeline else self.rail.aclose)
         self.daemon = ArmDaemon(sc, cfg.side, clock=self.clock, pucks=self.pucks, rail=rail,
                                 ring=self.ring, law=ImpedanceLaw(sc, cfg.side), leader=cfg.is_leader,
-                                estimator=KalmanEstimator(sc), telemetry=tel, notifier=self.notifier,
+                                estimator=VariableRateKalman(sc), telemetry=tel, notifier=self.notifier,
                                 log=self.log)
         return self.daemon
 
@@ -237,7 +238,9 @@ class ArmProcess:
         r = outcome.result
         out: dict[str, Any] = {"side": self.cfg.side, "exit": outcome.code, "reason": outcome.reason,
                                "completed": bool(r and r.completed), "state": r.state.name if r else None,
-                               "cycles": r.cycles if r else 0, "loop": r.loop if r else {}}
+                               "cycles": r.cycles if r else 0, "loop": r.loop if r else {},
+                               "cpu": (time.process_time() - self._cpu0[1])
+                               / max(time.monotonic() - self._cpu0[0], 1e-9)}
         if self.pucks is not None:
             out["pucks"] = self.pucks.driver.stats.summary()
         if self.rail is not None:

@@ -112,19 +112,24 @@ class LoopSection:
     ``spin_s``: the final busy-wait before each release point (``wamcell.clock.RealClock``):
     CPU for punctuality. ``uvloop``: run on uvloop when it is installed (finer timers).
     ``peer_wait_s``: a start barrier -- wait up to this long for the peer's ring node before
-    homing (0 = do not wait).
+    homing (0 = do not wait). ``rt_priority`` > 0: run under ``SCHED_FIFO`` at that priority
+    (set before any thread starts, so zenoh's and python-can's threads inherit it; needs
+    CAP_SYS_NICE or an RLIMIT_RTPRIO -- under systemd the unit's ``CPUSchedulingPolicy=`` does
+    the same).
     """
 
     period_s: float = 0.0
     spin_s: float = 0.0003
     uvloop: bool = True
     peer_wait_s: float = 60.0
+    rt_priority: int = 0
 
     def __post_init__(self) -> None:
         require(self.period_s == 0 or 0.001 <= self.period_s <= 0.01, "period_s", self.period_s,
                 "0 (the scenario's) or 0.001..0.01 s")
         require(0 <= self.spin_s <= 0.002, "spin_s", self.spin_s, "0..0.002 s")
         require(self.peer_wait_s >= 0, "peer_wait_s", self.peer_wait_s, ">= 0 s")
+        require(0 <= self.rt_priority <= 99, "rt_priority", self.rt_priority, "0 (off) or 1..99")
 
 
 @dataclass(frozen=True)
