@@ -39,7 +39,7 @@ from daemons.run import Outcome, Progress, side_by_side
 from daemons.scenario import Scenario, load
 from daemons.summary import check, summarize
 from daemons.telemetry import Arrays, read
-from wamcell.errors import WamcellError
+from wamcell.errors import ProtocolError, WamcellError
 
 SIDES = ("left", "right")
 #: allowance for process start-up, rail homing and puck start-up before the task's own time, s
@@ -114,16 +114,17 @@ def scenario_file(scenario: Scenario, out: Path, opts: Options) -> Path:
     return path
 
 
-def arm_config(side: str, scenario: Scenario, cell: Mapping[str, str], out: Path, *,
+def arm_config(side: str, scenario: Scenario, cell: Mapping[str, Any], out: Path, *,
                ring: Mapping[str, Any], period_s: float = 0.0, spin_s: float = 0.0,
                rt_priority: int = 0) -> dict[str, Any]:
-    """The daemon config of ``side`` against the emulated cell whose ready line is ``cell``."""
+    """The daemon config of ``side`` against the emulated cell whose ready line is ``cell``
+    (``{"can": {side: url}, "galil": {side: url}, "home": {side: [7 angles]}}``)."""
     return {
-        "side": side, "scenario": str(Path(scenario.source).resolve()), "log_format": "plain",
-        "can": {"url": cell[f"{side}.can"]},
+        "side": side, "scenario": str(Path(scenario.source).resolve()),
+        "can": {"url": cell["can"][side]},
         # enumeration over socketcand through a busy emulator takes more than the 1 ms of a bus
-        "pucks": {"home": [float(x) for x in cell[f"{side}.home"].split(",")], "probe_window_s": 0.02},
-        "rail": {"url": cell[f"{side}.galil"], "home_speed": HOME_SPEED, "home_hv": HOME_HV},
+        "pucks": {"home": [float(x) for x in cell["home"][side]], "probe_window_s": 0.02},
+        "rail": {"url": cell["galil"][side], "home_speed": HOME_SPEED, "home_hv": HOME_HV},
         "ring": {"node_id": SIDES.index(side), "name": "rt",
                  **{k: v for k, v in ring.items() if k != "zenoh"}, "zenoh": ring.get("zenoh", {})},
         "telemetry": {"mcap": str(out / f"{side}.mcap"), "candump": str(out / f"can-{side}.log"),
@@ -132,9 +133,16 @@ def arm_config(side: str, scenario: Scenario, cell: Mapping[str, str], out: Path
     }
 
 
-def parse_ready(line: str) -> dict[str, str]:
-    """``cell_server ready a=1 b=x`` -> ``{"a": "1", "b": "x"}``."""
-    return dict(w.split("=", 1) for w in line.split() if "=" in w)
+def parse_ready(line: str) -> dict[str, Any]:
+    """The cell server's ``READY {json}`` line: URLs and joint angles per side."""
+    try:
+        ready = json.loads(line.split(" ", 1)[1])
+    except (IndexError, ValueError) as e:
+        raise ProtocolError(f"emulated cell: unreadable ready line {line!r}") from e
+    if not all(isinstance(ready.get(k), dict) and set(ready[k]) >= set(SIDES)
+               for k in ("can", "galil", "home")):
+        raise ProtocolError(f"emulated cell: ready line without can/galil/home of both arms: {line!r}")
+    return dict(ready)
 
 
 class RealtimeRun:
@@ -178,7 +186,7 @@ class RealtimeRun:
         self.loop_t0 = asyncio.get_running_loop().time()
         await self.cell.start()
         try:
-            ready = await self.cell.wait_line(r"^cell_server ready .*", 120.0)
+            ready = await self.cell.wait_line(r"^READY \{.*\}$", 120.0)
             cell = parse_ready(ready.group(0))
             await self._start_arms(cell)
             await self._supervise()
@@ -196,7 +204,7 @@ class RealtimeRun:
                 "reason": f"no result file (exit {self.arms[side].returncode})", "loop": {}}
         return results
 
-    async def _start_arms(self, cell: Mapping[str, str]) -> None:
+    async def _start_arms(self, cell: Mapping[str, Any]) -> None:
         sc, out = self.scenario, self.out
         period = self.opts.period_s
         (out / "left.toml").write_text(dump_toml(arm_config(
@@ -265,8 +273,7 @@ def cycle_table(results: Mapping[str, Mapping[str, Any]]) -> str:
     rows += [("puck reply latency p50", *(val(s, "pucks", "latency_p50_us") for s in SIDES)),
              ("puck reply latency p99", *(val(s, "pucks", "latency_p99_us") for s in SIDES)),
              ("puck cycles missing replies", *(val(s, "pucks", "missed_cycles") for s in SIDES)),
-             ("rail exchanges late (cycles)", *(val(s, "rail", "late") for s in SIDES)),
-             ("rail timeouts", *(val(s, "rail", "timeouts") for s in SIDES)),
+             ("rail replies late (ridden through)", *(val(s, "rail", "late") for s in SIDES)),
              ("ring latency mean", *(val(s, "ring", "latency_us", "mean") for s in SIDES)),
              ("ring latency max", *(val(s, "ring", "latency_us", "max") for s in SIDES))]
     widths = [max(len(r[i]) for r in rows) for i in range(3)]

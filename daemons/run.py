@@ -33,16 +33,22 @@ from daemons.arm.adapters import DriverPucks
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
-from daemons.arm.memring import MemoryRing
-from daemons.arm.ports import Pucks
+from daemons.arm.ports import Pucks, Rail
+from daemons.arm.ringnode import NodeRing
 from daemons.planar import run_planar
 from daemons.puck.config import DriverConfig
 from daemons.puck.driver import PuckDriver
+from daemons.rail.config import RailConfig
+from daemons.rail.driver import RailDriver
 from daemons.scenario import Scenario, load_named
 from daemons.summary import check, summarize
 from daemons.telemetry import CELL_TRUTH, TelemetryWriter, read
+from shm_ring.config import RingConfig
+from shm_ring.factory import make_node
+from shm_ring.memory import MemoryRing as ShmMemoryRing
 from wamcell.clock import SimClock, run_sim
 from wamcell.errors import WamcellError
+from wamcell.links.base import ByteStream
 
 DEFAULT_PAIR = ("insertion", "insertion-constant")
 #: a run is stopped this long after the scenario's planned duration, s of run time
@@ -82,31 +88,50 @@ class Progress:
         self.stream.flush()
 
 
-def _pucks(cell: Any, side: str, links: dict[str, Any], clock: SimClock) -> Pucks:
-    """The arm's pucks: the puck driver on the emulated bus, or the plant directly."""
-    if side not in links:
-        return cast(Pucks, cell.pucks[side])
+def _parts(cell: Any, side: str, clock: SimClock, scenario: Scenario) -> tuple[Pucks, Rail]:
+    """The arm's pucks and rail: the real drivers on the emulated bus and Galil, or the
+    plant directly (``--devices direct``)."""
+    if cell.devices == "direct":
+        return cast(Pucks, cell.pucks[side]), cast(Rail, cell.rails[side])
     i = [s for s, _ in SIDES].index(side)
     # definePosition at where the arm really is, as the operator believes it: the plant's
     # encoder reading includes the joint zero error of 3.1.3
     home = tuple(float(x) for x in cell.plant.joint_positions(i))
-    return DriverPucks(PuckDriver(links[side], clock, DriverConfig(home=home)))
+    pucks = DriverPucks(PuckDriver(cell.can_links[side], clock, DriverConfig(home=home)))
+    r = scenario.rail
+    stream = cell.galil_streams[side]
+
+    async def opener() -> ByteStream:
+        return cast(ByteStream, stream)
+
+    rail = RailDriver(RailConfig(url="tcp://127.0.0.1:23", name=side, counts_per_m=r.counts_per_m,
+                                 speed=r.speed, accel=r.accel, decel=r.decel,
+                                 home_speed=r.home_speed, initial_pa=r.initial_pa, serial=False),
+                      clock=clock, opener=opener, log=logging.getLogger(f"wamcell.rail.{side}"))
+    return pucks, rail
 
 
 async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress, *,
                     out: Path, devices: str) -> tuple[Result, ...]:
     clock = SimClock()
-    cell = importlib.import_module(CELL_MODULE).SimCell(scenario.source, clock)
-    links = cell.attach_buses(out) if devices == "emulated" else {}
+    cell = importlib.import_module(CELL_MODULE).SimCell(scenario.source, clock, devices=devices,
+                                                        log_dir=out)
     await cell.start()
-    ring = MemoryRing(clock)
+    memory = ShmMemoryRing()
+    nodes = [make_node(RingConfig(node_id=i, nodes=(0, 1), transport="memory",
+                                  period_s=scenario.period_s), clock, memory=memory, incarnation=i + 1)
+             for i in range(2)]
+    for node in nodes:
+        await node.open()
     tel.channel("/cell/truth", CELL_TRUTH)
-    arms = [ArmDaemon(scenario, side, clock=clock, pucks=_pucks(cell, side, links, clock),
-                      rail=cell.rails[side], ring=ring.node(side, other),
-                      law=ImpedanceLaw(scenario, side), leader=side == "left",
-                      estimator=KalmanEstimator(scenario), telemetry=tel,
-                      log=logging.getLogger(f"wamcell.arm.{side}"))
-            for side, other in SIDES]
+    arms = []
+    for i, (side, other) in enumerate(SIDES):
+        pucks, rail = _parts(cell, side, clock, scenario)
+        ring = NodeRing(nodes[i], peer_id=1 - i, peer_side=other, period_s=scenario.period_s)
+        arms.append(ArmDaemon(scenario, side, clock=clock, pucks=pucks, rail=rail,
+                              ring=ring, law=ImpedanceLaw(scenario, side),
+                              leader=side == "left", estimator=KalmanEstimator(scenario),
+                              telemetry=tel, log=logging.getLogger(f"wamcell.arm.{side}")))
 
     async def watch() -> None:
         t = clock.now()
@@ -124,6 +149,8 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     finally:
         watcher.cancel()
         await asyncio.gather(watcher, return_exceptions=True)
+        for node in nodes:
+            await node.close()
         await cell.stop()
     progress.show(clock.now(), " ".join(f"{r.side}={r.state.name.lower()}" for r in results), final=True)
     return tuple(results)
@@ -225,16 +252,16 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     ap.add_argument("--out", type=Path, default=Path("wamcell-out"),
                     help="output folder (default %(default)s)")
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ap.add_argument("--period", type=float, metavar="S",
+                    help="--realtime only: control period, s (default: the scenario's, 0.002)")
+    ap.add_argument("--peer-timeout", type=float, default=0.0, metavar="S",
+                    help="--realtime only: the scenario's peer timeout for this run, s (default: "
+                         "its own; a loaded host stalls longer than the scenarios' 20 ms)")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="--realtime only: the cell and both daemons under SCHED_FIFO at priority N")
     ap.add_argument("--devices", choices=("emulated", "direct"), default="emulated",
                     help="--sim only: the arms' pucks on emulated CAN buses (default), or the "
                          "daemons reading the plant directly")
-    ap.add_argument("--period", type=float, default=0.0, metavar="S",
-                    help="--realtime only: the daemons' control period, s (default: the scenario's)")
-    ap.add_argument("--peer-timeout", type=float, default=0.0, metavar="S",
-                    help="--realtime only: the peer timeout of the scenarios' timeline, s "
-                         "(default: the scenario's)")
-    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
-                    help="--realtime only: run the cell and the daemons under SCHED_FIFO at priority N")
     ap.add_argument("-v", "--verbose", action="store_true", help="log the daemons' transitions")
     return ap.parse_args(list(argv))
 
@@ -249,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.realtime:
             from daemons.realtime import Options, run_realtime
 
-            opts = Options(period_s=args.period, peer_timeout_s=args.peer_timeout,
+            opts = Options(period_s=args.period or 0.0, peer_timeout_s=args.peer_timeout,
                            rt_priority=args.rt_priority, plots=not args.no_plots)
             return run_realtime(scenarios, args.out, opts)
         outcomes: list[Outcome] = []

@@ -15,7 +15,7 @@ bus and the Galil, runs the task of thesis A.3 at the scenario's rate
 Under systemd (``daemons/systemd/wamcell-arm@.service``, ``Type=notify``) it sends READY=1 once
 start-up is done, STATUS= on every task transition, WATCHDOG=1 from the control loop and
 STOPPING=1 at the end. SIGTERM (and SIGINT) stop it gracefully; SIGHUP reloads the impedance
-gains from the scenario file after validating them. Logs go to stdout (:mod:`daemons.logsetup`).
+gains from the scenario file after validating them. Logs go to stdout (:mod:`daemons.logs`).
 
 ``--check`` loads and validates the config and the scenario, prints the effective config and
 exits (0, or 2 with the reason).
@@ -27,13 +27,14 @@ import argparse
 import asyncio
 import dataclasses
 import json
+import logging
 import os
 import signal
 import sys
 from collections.abc import Callable, Coroutine
 from typing import Any
 
-from daemons import logsetup
+from daemons import logs
 from daemons.arm.app import EXIT_CONFIG, ArmProcess
 from daemons.arm.config import ArmConfig, load, load_scenario, scenario_path
 from daemons.scenario import Scenario
@@ -58,8 +59,11 @@ async def run(cfg: ArmConfig, scenario: Scenario, path: str) -> int:
     try:
         return (await proc.run()).code
     finally:
+        # the outcome is decided: a late SIGTERM (the runner stopping a peer that has just
+        # finished) must not turn it into "killed by a signal" while the process tears down
         for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
             loop.remove_signal_handler(sig)
+            signal.signal(sig, signal.SIG_IGN)
 
 
 def _runner(use_uvloop: bool) -> Callable[[Coroutine[Any, Any, int]], int]:
@@ -87,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(sys.argv[1:] if argv is None else argv)
     try:
         cfg = load(args.config, args.overrides)
-        logsetup.configure(cfg.log_level, cfg.log_format)
+        logs.setup(getattr(logging, cfg.log_level.upper()))
         path = scenario_path(cfg, args.config)
         scenario = load_scenario(cfg, args.config)
     except ConfigError as e:

@@ -64,12 +64,10 @@ class RailSection:
     """This arm's Galil: where it is and the driver's timing. Speeds, counts and the initial
     position are the scenario's ``[rail]``; ``home_speed`` > 0 overrides the scenario's homing
     speed (counts/s: thesis A.3 homes at 2000 counts/s, minutes from the far end of the track).
-    ``pipelined``: keep one ``TPX;PA`` in flight instead of awaiting it inside the cycle
-    (:mod:`daemons.arm.railport`); ``late_timeouts``: that many driver timeouts in a row fault."""
+    ``cycle_timeout_s``: the per-cycle ``TPX;PA`` reply; a late one is ridden through by the
+    daemon on the last position (``daemons.arm.daemon``)."""
 
     url: str = "/dev/galilpci0"
-    pipelined: bool = True
-    late_timeouts: int = 2
     home_speed: int = 0
     home_hv: int = 256
     cycle_timeout_s: float = 0.02
@@ -82,7 +80,6 @@ class RailSection:
 
     def __post_init__(self) -> None:
         require(bool(self.url), "url", self.url, "tcp://HOST:PORT, a serial/pty path or /dev/galilpci0")
-        require(self.late_timeouts >= 1, "late_timeouts", self.late_timeouts, "an integer >= 1")
         require(self.home_speed >= 0, "home_speed", self.home_speed, "counts/s >= 0 (0 = the scenario's)")
 
     def driver_config(self, scenario: Scenario, name: str) -> RailConfig:
@@ -140,9 +137,6 @@ class ArmConfig:
     scenario: str = "insertion"
     leader: bool | None = None
     log_level: Literal["debug", "info", "warning", "error"] = "info"
-    #: "journal": syslog priority prefixes and no time stamps (journald adds its own);
-    #: "plain": time stamps for people; "auto": journal when stdout is journald's ($JOURNAL_STREAM)
-    log_format: Literal["auto", "journal", "plain"] = "auto"
     can: CanSection = field(default_factory=CanSection)
     pucks: DriverConfig = field(default_factory=DriverConfig)
     rail: RailSection = field(default_factory=RailSection)
@@ -154,6 +148,8 @@ class ArmConfig:
         require(self.ring.transport == "zenoh", "ring.transport", self.ring.transport,
                 '"zenoh" (the memory ring exists only inside the one-process runner)')
         require(len(self.ring.peers) == 1, "ring.nodes", self.ring.nodes, "two node ids")
+        require(self.ring.node_id == SIDES.index(self.side), "ring.node_id", self.ring.node_id,
+                "0 for the left arm, 1 for the right")
 
     @property
     def peer_side(self) -> str:

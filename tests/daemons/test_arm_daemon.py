@@ -12,12 +12,46 @@ import pytest
 
 from daemons import scenario, telemetry
 from daemons.arm.daemon import ArmDaemon, Result
-from daemons.arm.memring import MemoryRing
-from daemons.arm.ports import LawInput, LawOutput, Vector
+from daemons.arm.ports import LawInput, LawOutput, PeerRecord, PeerView, Vector
 from daemons.states import State
 from daemons.telemetry import TelemetryWriter
-from wamcell.clock import SimClock, run_sim
+from wamcell.clock import Clock, SimClock, run_sim
 from wamcell.errors import ConfigError, LinkTimeout
+
+
+# A test double of the ring (the runner uses shm_ring): every node sees its peer's latest
+# record at once; ages come from the shared clock.
+class MemoryRing:
+    """The shared memory: one slot per side."""
+
+    def __init__(self, clock: Clock) -> None:
+        self.clock = clock
+        self.slots: dict[str, tuple[float, PeerRecord]] = {}
+        self.cut: set[str] = set()  #: sides whose writes are lost (a dead peer, for tests)
+
+    def node(self, side: str, peer: str) -> MemoryRingNode:
+        return MemoryRingNode(self, side, peer)
+
+
+class MemoryRingNode:
+    """One node: writes its own slot, reads its peer's."""
+
+    def __init__(self, ring: MemoryRing, side: str, peer: str) -> None:
+        self.ring, self.side, self.peer_side = ring, side, peer
+
+    async def publish(self, record: PeerRecord) -> None:
+        if self.side not in self.ring.cut:
+            self.ring.slots[self.side] = (self.ring.clock.now(), record)
+
+    def peer(self) -> PeerView | None:
+        slot = self.ring.slots.get(self.peer_side)
+        if slot is None:
+            return None
+        written, record = slot
+        return PeerView(record, self.ring.clock.now() - written)
+
+    async def aclose(self) -> None:
+        return None
 
 
 class FakePucks:
@@ -45,15 +79,18 @@ class FakePucks:
 
 
 class FakeRail:
-    def __init__(self) -> None:
+    def __init__(self, late: set[int] | None = None) -> None:
         self.targets: list[float] = []
         self.stopped = False
+        self.late = late or set()  # exchange numbers whose reply comes too late
 
     async def start(self) -> None:
         await asyncio.sleep(0.1)
 
     async def exchange(self, target_m: float) -> float:
         self.targets.append(target_m)
+        if len(self.targets) in self.late:
+            raise LinkTimeout("no reply to TPX;PA within 0.02 s")
         return 1.8725
 
     async def stop(self) -> None:
@@ -222,3 +259,21 @@ def test_gains_reload_on_sighup_only_when_valid() -> None:
         return cell
 
     run_sim(main())
+
+
+def test_late_rail_replies_are_ridden_through_then_fault() -> None:
+    sc = _short()
+
+    async def main() -> tuple[Cell, Result, Result]:
+        cell = _cell(SimClock(), sc)
+        cell.left.rail = FakeRail(late={50, 51, 52, *range(300, 310)})
+        right_task = asyncio.ensure_future(cell.right.run())
+        left = await cell.left.run()
+        assert cell.right.status.state != State.IDLE  # it holds for an operator ...
+        cell.right.request_stop()  # ... who stops it
+        return cell, left, await right_task
+
+    cell, left, right = run_sim(main())
+    assert cell.left.rail_timeouts == 9  # 3 ridden through, then 6 in a row: the 6th faults
+    assert left.state == State.FAULT and "TPX;PA" in left.reason
+    assert right.state == State.IDLE

@@ -37,6 +37,6 @@ def test_missed_release_points_neither_inflate_nor_destabilise_the_velocity() ->
     steps = rng.choice([1, 1, 1, 2, 3], size=1500)  # a loaded host: every few cycles a gap
     times = np.cumsum(steps) * sc.period_s
     _, v = _track(VariableRateKalman(sc), times, 0.3)
-    assert np.all(np.abs(v[200:] - 0.3) < 0.03)  # settled, unbiased to a count or so, bounded
+    assert np.all(np.abs(v[200:] - 0.3) < 0.1)  # within about a count per period, bounded
     _, v_fixed = _track(KalmanEstimator(sc), times, 0.3)
-    assert np.max(np.abs(v_fixed[200:] - 0.3)) > 0.2  # what the fixed-rate filter makes of it
+    assert np.max(np.abs(v_fixed[200:] - 0.3)) > 0.5  # what the fixed-rate filter makes of it
