@@ -163,6 +163,9 @@ class ArmProcess:
                     await self._wait_peer()
                 return _outcome(await daemon.run())
             except asyncio.CancelledError:  # request_stop() before the first cycle
+                task = asyncio.current_task()
+                if task is not None:
+                    task.uncancel()  # handled here: later timeouts in the clean-up must work
                 await self._safe()
                 return Outcome(EXIT_INCOMPLETE, "stopped during start-up")
             except WamcellError as e:  # opening a link, or no peer (the daemon's own faults
