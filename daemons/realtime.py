@@ -53,7 +53,7 @@ HOME_HV = 8_000
 
 
 #: daemon log lines that move the progress display before the task's first transition
-PROGRESS_MARKERS = (("peer ", "homing"), ("start-up done", "approach"))
+PROGRESS_MARKERS = (("waiting up to", "peer?"), (" is up", "homing"), ("start-up done", "approach"))
 
 
 @dataclass(frozen=True)

@@ -176,6 +176,8 @@ class ArmProcess:
     async def _wait_peer(self) -> None:
         assert self.ring is not None
         self.notifier.status(f"{self.cfg.side}: waiting for the peer's ring node")
+        self.log.info("%s: waiting up to %g s for the peer's ring node", self.cfg.side,
+                      self.cfg.loop.peer_wait_s)
         await self.ring.wait_peer(self.cfg.loop.peer_wait_s)
         self.log.info("%s: peer %s is up", self.cfg.side, self.cfg.peer_side)
 
@@ -216,9 +218,12 @@ class ArmProcess:
     async def _safe(self) -> None:
         """After a cancelled start-up: stop the sled, idle the pucks (best effort)."""
         if self.rail is not None and self.rail.stream is not None:
+            self.log.debug("%s: stopping the sled", self.cfg.side)
             await _quietly(self.rail.safe_stop)
         if self.pucks is not None:
+            self.log.debug("%s: idling the pucks", self.cfg.side)
             await _quietly(self.pucks.idle)
+        self.log.debug("%s: safe; closing", self.cfg.side)
 
     def _write_result(self, outcome: Outcome) -> None:
         path = self.cfg.telemetry.result

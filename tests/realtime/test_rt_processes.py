@@ -67,8 +67,7 @@ async def test_sigterm_during_start_up_stops_the_daemon_and_says_so(tmp_path: Pa
         arm = Proc("left", "daemons.arm", ["--config", str(cfg)], log=tmp_path / "left.log")
         await arm.start()
         try:  # it opened its bus and waits at the start barrier for a peer that never comes
-            await arm.wait_line(r"ring node 0 listening on tcp/127\.0\.0\.1:\d+", 60)
-            await bus.wait_clients(1)
+            await arm.wait_line(r"waiting up to 60 s for the peer's ring node", 60)
         finally:
             code = await arm.stop(20.0)
     result = json.loads((tmp_path / "left.json").read_text())
