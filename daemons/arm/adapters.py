@@ -8,7 +8,7 @@ import numpy as np
 
 from daemons.arm.ports import Vector
 from daemons.puck.driver import PuckDriver
-from wamcell.errors import WamcellError
+from wamcell.errors import SafetyFault, WamcellError
 from wamcell.protocols.puck import make_wam_torques
 
 
@@ -20,7 +20,10 @@ class DriverPucks:
     :meth:`read_positions` runs the driver's cycle with the torques already in force (sent
     again, unchanged) and :meth:`send_torques` puts the new ones on the bus at once -- the
     torques act within the same 2 ms cycle instead of one cycle later. Torques stay zero
-    unless the safety puck is ACTIVE (thesis A.1.1), as in the driver.
+    unless the safety puck is ACTIVE (thesis A.1.1), as in the driver; once it has been ACTIVE,
+    its leaving ACTIVE (a torque or velocity limit, a lapsed heartbeat: the pucks drop their
+    torques) is a :class:`~wamcell.errors.SafetyFault` at the next read, so the daemon goes
+    safe and says why instead of running its task on an arm that no longer obeys.
     """
 
     #: packed torques are kept this far inside the safety puck's TL2 (its E-stop limit)
@@ -30,6 +33,7 @@ class DriverPucks:
         self.driver = driver
         self._tau = np.zeros(7)
         self.saturated = 0  #: cycles in which a motor torque was clipped to the safety limit
+        self._was_active = False
 
     def _within_safety(self, tau: Vector) -> Vector:
         """Joint torques whose puck torques stay inside TL2 (per motor), as libbarrett clips
@@ -50,7 +54,15 @@ class DriverPucks:
         await self.driver.start()
 
     async def read_positions(self) -> Vector:
-        return np.asarray(await self.driver.cycle(self._tau), dtype=np.float64)
+        q = np.asarray(await self.driver.cycle(self._tau), dtype=np.float64)
+        if self.driver.active:
+            self._was_active = True
+        elif self._was_active:
+            mode = self.driver.safety_mode
+            name = "unknown" if mode is None else mode.name
+            raise SafetyFault(-1 if mode is None else int(mode),
+                              f"the safety puck left ACTIVE ({name}): torques are off", device="safety")
+        return q
 
     async def send_torques(self, tau: Vector) -> None:
         self._tau = self._within_safety(np.asarray(tau, dtype=np.float64))
