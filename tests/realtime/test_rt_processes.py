@@ -25,10 +25,14 @@ from wamcell.links.socketcand_server import SocketcandServer
 from wamcell.links.stream import open_stream
 from wamcell.protocols.frame import CanFrame
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.timeout(120)]
+#: separate processes (a few seconds each): with the integration runs, not the default one
+process = pytest.mark.integration
 INSERTION = str(next(p for p in shipped() if p.stem == "insertion"))
 
 
+@process
+@pytest.mark.slow
 async def test_the_cell_serves_pucks_and_galils_and_stops_cleanly(tmp_path: Path) -> None:
     cell = Proc("cell", "emulators.cell_server",
                 ["--scenario", INSERTION, "--truth", str(tmp_path / "truth.mcap"), "--status-period", "0.2"],
@@ -58,6 +62,8 @@ async def test_the_cell_serves_pucks_and_galils_and_stops_cleanly(tmp_path: Path
     assert truth["t"].size > 5 and truth["object"].shape[1] == 6
 
 
+@process
+@pytest.mark.slow
 async def test_sigterm_during_start_up_stops_the_daemon_and_says_so(tmp_path: Path) -> None:
     async with SocketcandServer(channel="can0") as bus:  # a bus with nobody on it
         cfg = tmp_path / "left.toml"
