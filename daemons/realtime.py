@@ -1,12 +1,25 @@
 """``wamcell run --realtime``: the emulated cell and both arm daemons as separate processes.
 
-For each (cell) scenario: start ``python -m emulators.cell_server`` (the plant, both puck
-buses on socketcand, both Galils on TCP, all on 127.0.0.1 with ephemeral ports) and wait for
-its ready line; write ``left.toml``/``right.toml`` for the two ``python -m daemons.arm``
-processes (their CAN and Galil URLs, the joint angles to define, the ring: the left node
-listens on a loopback zenoh endpoint, the right one connects); run them to the end of the
-task; stop the cell; merge the three MCAP files and report as the simulated runs do, with the
-real loop statistics of both daemons.
+For each scenario, in ``OUT/NAME``:
+
+1. the emulated cell, ``python -m emulators.cell_server --scenario FILE --truth cell.mcap``
+   (plant, grasp operator, both puck buses over socketcand, both Galils over TCP, all on
+   127.0.0.1 ephemeral ports); its ready line gives the URLs and where each arm rests;
+2. ``left.toml`` and ``right.toml`` written (:func:`arm_config`) and both ``wamcell-arm``
+   processes started (``python -m daemons.arm --config ...``): the left one's zenoh ring node
+   listens on ``tcp/127.0.0.1:0``, and the right one connects to the port the left reports --
+   explicit endpoints, no scouting;
+3. supervision with a progress line: once one daemon ends, the other is asked for its graceful
+   stop (SIGTERM), as the simulated runner does; past the deadline both are; a Ctrl-C stops
+   everything in order;
+4. the cell stopped, and the same outputs as ``--sim``: telemetry (``left.mcap``,
+   ``right.mcap``, ``cell.mcap``, ``can-*.log``), the plots and ``summary.json`` (with the
+   daemons' cycle statistics under ``"realtime"``), then the cycle statistics printed: period
+   and compute time min/mean/max/stdev, missed release points, overruns, puck and ring
+   latencies.
+
+Times in the outputs are seconds from the first control cycle of either arm (the daemons and
+the cell share ``time.monotonic`` on one host).
 """
 
 from __future__ import annotations
@@ -15,200 +28,335 @@ import asyncio
 import contextlib
 import json
 import signal
-import socket
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from daemons import report
+from daemons.run import Outcome, Progress, side_by_side
 from daemons.scenario import Scenario, load
 from daemons.summary import check, summarize
-from daemons.telemetry import read
-from wamcell.errors import LinkTimeout, WamcellError
+from daemons.telemetry import Arrays, read
+from wamcell.errors import ProtocolError, WamcellError
 
-CELL_MODULE = "emulators.cell_server"
-ARM_MODULE = "daemons.arm"
-READY_TIMEOUT_S = 120.0
-#: the daemons get this long beyond the scenario's own duration (rail homing, start-up), s
-EXTRA_S = 180.0
-#: a daemon holding for its lost peer this long is stopped (the operator's part), s
-HOLD_GRACE_S = 2.0
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+SIDES = ("left", "right")
+#: allowance for process start-up, rail homing and puck start-up before the task's own time, s
+START_ALLOWANCE_S = 90.0
+RUN_MARGIN_S = 30.0
+#: how long a daemon may take for its graceful stop before it is killed, s
+STOP_GRACE_S = 20.0
+#: the rail homes at the scenario's top speed here (A.3's 2000 counts/s takes minutes), counts/s
+HOME_SPEED = 100_000
+HOME_HV = 8_000
 
 
-def _toml_list(xs: Sequence[object]) -> str:
-    return "[" + ", ".join(json.dumps(x) for x in xs) + "]"
+#: daemon log lines that move the progress display before the task's first transition
+PROGRESS_MARKERS = (("waiting up to", "peer?"), (" is up", "homing"), ("start-up done", "approach"))
 
 
-def arm_config(side: str, scenario: Scenario, ready: dict[str, Any], out: Path, ring_port: int) -> str:
-    """The TOML of one arm daemon for this cell."""
-    node = 0 if side == "left" else 1
-    endpoint = json.dumps(f"tcp/127.0.0.1:{ring_port}")
-    zenoh = f"listen = [{endpoint}]" if side == "left" else f"connect = [{endpoint}]"
-    return "\n".join([
-        f"side = {json.dumps(side)}",
-        f"scenario = {json.dumps(scenario.source)}",
-        f"can = {json.dumps(ready['can'][side])}",
-        f"galil = {json.dumps(ready['galil'][side])}",
-        f"home = {_toml_list(ready['home'][side])}",
-        f"telemetry = {json.dumps(str(out / f'{side}.mcap'))}",
-        f"candump = {json.dumps(str(out / f'can-{side}.log'))}",
-        f"result = {json.dumps(str(out / f'{side}-result.json'))}",
-        "probe_window_s = 0.02", f"cycle_timeout_s = {0.9 * scenario.period_s}",
-        f"rail_timeout_s = {max(0.02, 10 * scenario.period_s)}", "rail_command_timeout_s = 10.0",
-        "[ring]", f"node_id = {node}", f"period_s = {scenario.period_s}", "heartbeat_s = 0.005",
-        "[ring.zenoh]", zenoh, "",
-    ])
+@dataclass(frozen=True)
+class Options:
+    period_s: float = 0.0          #: 0 = the scenario's control period
+    #: the daemons' final busy-wait before each release point: none by default here, where
+    #: three processes share two cores and a spinning one takes CPU the others need
+    spin_s: float = 0.0
+    #: > 0: the peer timeout of the scenario's timeline for this run, s (a derived scenario file
+    #: is written into the output folder); stalls of a loaded host can exceed the scenarios' 20 ms
+    peer_timeout_s: float = 0.0
+    #: > 0: the cell and both daemons under SCHED_FIFO at this priority (needs CAP_SYS_NICE;
+    #: the kernel's RT throttling still leaves 5 % of each core to everyone else)
+    rt_priority: int = 0
+    plots: bool = True
+    extra: tuple[str, ...] = ()    #: more ``--set`` overrides for both daemons
 
 
-async def _echo(stream: asyncio.StreamReader, prefix: str, sink: Any,
-                held: asyncio.Event | None = None) -> None:
-    while line := await stream.readline():
-        text = line.decode(errors="replace")
-        sink.write(f"{prefix}{text}")
-        sink.flush()
-        if held is not None and "-> SAFE_HOLD" in text:
-            held.set()
+@dataclass
+class Status:
+    """What the progress line shows, from the children's lines."""
+
+    states: dict[str, str] = field(default_factory=lambda: dict.fromkeys(SIDES, "starting"))
+    cell: str = ""
 
 
-async def _ready(proc: asyncio.subprocess.Process) -> dict[str, Any]:
-    assert proc.stdout is not None
-    try:
-        async with asyncio.timeout(READY_TIMEOUT_S):
-            while line := await proc.stdout.readline():
-                if line.startswith(b"READY "):
-                    return dict(json.loads(line[6:]))
-    except TimeoutError:
-        raise LinkTimeout(f"the emulated cell gave no ready line within {READY_TIMEOUT_S} s") from None
-    raise WamcellError(f"the emulated cell exited ({await proc.wait()}) before it was ready")
+def _toml(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(value)
 
 
-async def _stop(proc: asyncio.subprocess.Process, timeout: float = 30.0) -> int:
-    if proc.returncode is None:
-        proc.send_signal(signal.SIGTERM)
-    try:
-        async with asyncio.timeout(timeout):
-            return await proc.wait()
-    except TimeoutError:
-        proc.kill()
-        return await proc.wait()
+def dump_toml(tables: Mapping[str, Any]) -> str:
+    """A TOML document of scalars, arrays and (nested) tables."""
+    head = [f"{k} = {_toml(v)}" for k, v in tables.items() if not isinstance(v, Mapping)]
+    out = "\n".join(head) + "\n"
+
+    def section(prefix: str, table: Mapping[str, Any]) -> str:
+        text = f"\n[{prefix}]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in table.items()
+                                           if not isinstance(v, Mapping))
+        return text + "".join(section(f"{prefix}.{k}", v) for k, v in table.items() if isinstance(v, Mapping))
+    return out + "".join(section(k, v) for k, v in tables.items() if isinstance(v, Mapping))
 
 
-async def _supervise(arms: Sequence[asyncio.subprocess.Process], deadline_s: float,
-                     held: asyncio.Event) -> list[int]:
-    """Wait for both daemons. Once one exits (its task done, or a fault), or one has been
-    holding for its lost peer for ``HOLD_GRACE_S`` (an operator would step in), the daemons
-    still running get SIGTERM: a graceful stop. Past ``deadline_s`` too."""
-    waits = [asyncio.ensure_future(p.wait()) for p in arms]
-
-    async def held_long() -> None:
-        await held.wait()
-        await asyncio.sleep(HOLD_GRACE_S)
-
-    watch = asyncio.ensure_future(held_long())
-    try:
-        await asyncio.wait([*waits, watch], timeout=deadline_s, return_when=asyncio.FIRST_COMPLETED)
-    finally:
-        watch.cancel()
-        for p in arms:
-            if p.returncode is None:
-                p.send_signal(signal.SIGTERM)
-    return [await p.wait() for p in arms]
-
-
-async def run_cell(scenario: Scenario, out: Path, *, sink: Any = None) -> dict[str, Any]:
-    """One scenario in real time; returns its summary (also written to ``out``, which must
-    exist)."""
-    sink = sink or sys.stdout
-    py = sys.executable
-    cell = await asyncio.create_subprocess_exec(
-        py, "-m", CELL_MODULE, "--scenario", scenario.source, "--truth", str(out / "truth.mcap"),
-        "--period", str(max(0.01, scenario.period_s)),
-        stdout=asyncio.subprocess.PIPE)
-    arms: list[asyncio.subprocess.Process] = []
-    echoes: list[asyncio.Task[None]] = []
-    held = asyncio.Event()
-    try:
-        ready = await _ready(cell)
-        assert cell.stdout is not None
-        echoes.append(asyncio.ensure_future(_echo(cell.stdout, "cell: ", sink)))
-        port = _free_port()
-        for side in ("left", "right"):
-            path = out / f"{side}.toml"
-            path.write_text(arm_config(side, scenario, ready, out, port))
-            proc = await asyncio.create_subprocess_exec(py, "-m", ARM_MODULE, "--config", str(path),
-                                                        stdout=asyncio.subprocess.PIPE,
-                                                        stderr=asyncio.subprocess.STDOUT)
-            assert proc.stdout is not None
-            echoes.append(asyncio.ensure_future(_echo(proc.stdout, f"{side}: ", sink, held)))
-            arms.append(proc)
-        codes = await _supervise(arms, scenario.duration_s + EXTRA_S, held)
-    finally:
-        for p in arms:
-            await _stop(p)
-        await _stop(cell)
-        for e in echoes:
-            e.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await e
-    return _report(scenario, out, codes)
-
-
-def _report(scenario: Scenario, out: Path, codes: Sequence[int]) -> dict[str, Any]:
-    data: dict[str, Any] = {}
-    for name in ("left.mcap", "right.mcap", "truth.mcap"):
-        if (out / name).exists():
-            data.update(read(out / name))
-    results = {s: json.loads((out / f"{s}-result.json").read_text())
-               for s in ("left", "right") if (out / f"{s}-result.json").exists()}
-    completed = len(results) == 2 and all(r["completed"] for r in results.values())
-    reason = "; ".join(f"{s}: {r['reason']}" for s, r in results.items() if not r["completed"])
-    if len(results) < 2:
-        reason = f"daemon exit codes {list(codes)}"
-    left = data.get("/left/cycle")
-    if left is None:
-        raise WamcellError(f"{scenario.name}: the left daemon recorded no cycle ({reason})")
-    duration = float(left["t"][-1] - left["t"][0]) if left["t"].size else 0.0
-    summary = summarize(data, scenario, completed=completed, duration_s=duration,
-                        loops={s: r["loop"] for s, r in results.items()}, reason=reason)
-    summary["mode"] = "realtime"
-    summary["checks"] = [vars(c) for c in check(summary, scenario)]
-    report.write_summary(out / "summary.json", summary)
-    report.write_plots(out, data, scenario)
-    return summary
-
-
-def at_period(scenario: Scenario, out: Path, period_s: float) -> Scenario:
-    """The scenario run at another control period (a file in ``out`` extending it): a loaded
-    machine may not hold 500 Hz in real time. The peer timeout keeps its 10 periods."""
+def scenario_file(scenario: Scenario, out: Path, opts: Options) -> Path:
+    """The scenario file the processes read: the scenario's own, or one derived from it in
+    ``out`` (``extends`` it, overriding what ``opts`` asks for)."""
+    source = Path(scenario.source).resolve()
+    if not opts.peer_timeout_s:
+        return source
     path = out / "scenario.toml"
-    path.write_text(f"extends = {json.dumps(scenario.source)}\nperiod_s = {period_s}\n"
-                    f"[timeline]\npeer_timeout_s = {10 * period_s}\n")
-    return load(path)
+    path.write_text(f"# {scenario.name} for a real-time run on this host\n" + dump_toml(
+        {"extends": str(source), "timeline": {"peer_timeout_s": opts.peer_timeout_s}}))
+    return path
 
 
-def run_realtime(scenarios: Sequence[Scenario], out: Path, period_s: float | None = None) -> int:
-    """``wamcell run --realtime``: every cell scenario in turn; prints each one's loop statistics."""
-    ok = True
-    for given in scenarios:
-        if given.kind != "cell":
-            print(f"{given.name}: the planar cell has no devices to run in real time; use --sim")
+def arm_config(side: str, scenario: Scenario, cell: Mapping[str, Any], out: Path, *,
+               ring: Mapping[str, Any], period_s: float = 0.0, spin_s: float = 0.0,
+               rt_priority: int = 0) -> dict[str, Any]:
+    """The daemon config of ``side`` against the emulated cell whose ready line is ``cell``
+    (``{"can": {side: url}, "galil": {side: url}, "home": {side: [7 angles]}}``)."""
+    return {
+        "side": side, "scenario": str(Path(scenario.source).resolve()),
+        "can": {"url": cell["can"][side]},
+        # enumeration over socketcand through a busy emulator takes more than the 1 ms of a bus
+        "pucks": {"home": [float(x) for x in cell["home"][side]], "probe_window_s": 0.02},
+        "rail": {"url": cell["galil"][side], "home_speed": HOME_SPEED, "home_hv": HOME_HV},
+        "ring": {"node_id": SIDES.index(side), "name": "rt",
+                 **{k: v for k, v in ring.items() if k != "zenoh"}, "zenoh": ring.get("zenoh", {})},
+        "telemetry": {"mcap": str(out / f"{side}.mcap"), "candump": str(out / f"can-{side}.log"),
+                      "result": str(out / f"{side}.json")},
+        "loop": {"period_s": period_s, "spin_s": spin_s, "rt_priority": rt_priority},
+    }
+
+
+def parse_ready(line: str) -> dict[str, Any]:
+    """The cell server's ``READY {json}`` line: URLs and joint angles per side."""
+    try:
+        ready = json.loads(line.split(" ", 1)[1])
+    except (IndexError, ValueError) as e:
+        raise ProtocolError(f"emulated cell: unreadable ready line {line!r}") from e
+    if not all(isinstance(ready.get(k), dict) and set(ready[k]) >= set(SIDES)
+               for k in ("can", "galil", "home")):
+        raise ProtocolError(f"emulated cell: ready line without can/galil/home of both arms: {line!r}")
+    return dict(ready)
+
+
+class RealtimeRun:
+    """One scenario in real time (see module doc)."""
+
+    def __init__(self, scenario: Scenario, out: Path, opts: Options) -> None:
+        self.scenario, self.out, self.opts = scenario, out, opts
+        self.progress = Progress(scenario.name)
+        self.status = Status()
+        self.loop_t0 = 0.0
+        from daemons.procs import Proc
+
+        source = str(scenario_file(scenario, out, opts))
+        self.scenario = load(source)
+        self.cell = Proc("cell", "emulators.cell_server",
+                         ["--scenario", source, "--truth", str(out / "cell.mcap"),
+                          "--rt-priority", str(opts.rt_priority)],
+                         log=out / "cell.log", on_line=self._line)
+        self.arms = {s: Proc(s, "daemons.arm", ["--config", str(out / f"{s}.toml"), *opts.extra],
+                             log=out / f"{s}.log", on_line=self._line) for s in SIDES}
+
+    def _line(self, name: str, line: str) -> None:
+        if name == "cell":
+            if line.startswith("cell t="):
+                self.status.cell = " ".join(w for w in line.split() if w.startswith(("grasped=", "contact=")))
+        elif f"{name}: " in line:
+            for marker, state in PROGRESS_MARKERS:
+                if marker in line:
+                    self.status.states[name] = state
+            if " -> " in line:
+                self.status.states[name] = line.split(" -> ", 1)[1].split(" ", 1)[0].lower()
+        if " WARNING " in line or " ERROR " in line:
+            self.progress.stream.write(("\n" if self.progress.tty else "") + f"  [{name}] {line}\n")
+        if name != "cell" or line.startswith("cell t="):
+            loop = asyncio.get_running_loop()
+            states = " ".join(f"{s}={self.status.states[s]:<12}" for s in SIDES)
+            self.progress.show(loop.time() - self.loop_t0, f"{states} {self.status.cell}")
+
+    async def run(self) -> dict[str, dict[str, Any]]:
+        """Run the processes; the daemons' result files by side."""
+        self.loop_t0 = asyncio.get_running_loop().time()
+        await self.cell.start()
+        try:
+            ready = await self.cell.wait_line(r"^READY \{.*\}$", 120.0)
+            cell = parse_ready(ready.group(0))
+            await self._start_arms(cell)
+            await self._supervise()
+        finally:
+            for arm in self.arms.values():
+                await arm.stop(STOP_GRACE_S)
+            await self.cell.stop(10.0)
+        states = " ".join(f"{s}={self.status.states[s]}" for s in SIDES)
+        self.progress.show(asyncio.get_running_loop().time() - self.loop_t0, states, final=True)
+        results = {}
+        for side in SIDES:
+            path = self.out / f"{side}.json"
+            results[side] = json.loads(path.read_text()) if path.exists() else {
+                "side": side, "exit": self.arms[side].returncode, "completed": False,
+                "reason": f"no result file (exit {self.arms[side].returncode})", "loop": {}}
+        return results
+
+    async def _start_arms(self, cell: Mapping[str, Any]) -> None:
+        sc, out = self.scenario, self.out
+        period = self.opts.period_s
+        (out / "left.toml").write_text(dump_toml(arm_config(
+            "left", sc, cell, out, ring={"zenoh": {"listen": ["tcp/127.0.0.1:0"]}}, period_s=period,
+            spin_s=self.opts.spin_s, rt_priority=self.opts.rt_priority)))
+        left = self.arms["left"]
+        await left.start()
+        m = await left.wait_line(r"ring node 0 listening on (\S+)", 120.0)
+        (out / "right.toml").write_text(dump_toml(arm_config(
+            "right", sc, cell, out, ring={"zenoh": {"connect": [m.group(1)]}}, period_s=period,
+            spin_s=self.opts.spin_s, rt_priority=self.opts.rt_priority)))
+        await self.arms["right"].start()
+
+    async def _supervise(self) -> None:
+        deadline = START_ALLOWANCE_S + self.scenario.duration_s + RUN_MARGIN_S
+        waits = {asyncio.ensure_future(p.wait()): side for side, p in self.arms.items()}
+        try:
+            _, pending = await asyncio.wait(waits, timeout=deadline, return_when=asyncio.FIRST_COMPLETED)
+            for arm in self.arms.values():  # one ended (or the deadline): the other stops gracefully
+                arm.send(signal.SIGTERM)
+            if pending:
+                await asyncio.wait(pending, timeout=STOP_GRACE_S)
+        finally:
+            for w in waits:
+                w.cancel()
+            await asyncio.gather(*waits, return_exceptions=True)
+
+
+def merge(out: Path) -> dict[str, Arrays]:
+    """Telemetry of the three processes as one ``{topic: {field: array}}``, times shifted so
+    that 0 is the first control cycle of either arm (truth before it dropped)."""
+    data: dict[str, Arrays] = {}
+    for name in ("left.mcap", "right.mcap", "cell.mcap"):
+        if (out / name).exists():
+            with contextlib.suppress(WamcellError, ValueError, OSError):
+                data.update(read(out / name))
+    firsts = [data[t]["t"][0] for t in ("/left/cycle", "/right/cycle") if t in data and data[t]["t"].size]
+    t0 = min(firsts) if firsts else 0.0
+    for topic, arrays in data.items():
+        keep = arrays["t"] >= t0
+        data[topic] = {k: (v[keep] if v.shape[:1] == keep.shape else v) for k, v in arrays.items()}
+        data[topic]["t"] = data[topic]["t"] - t0
+    return data
+
+
+def cycle_table(results: Mapping[str, Mapping[str, Any]]) -> str:
+    """The daemons' cycle statistics, one row per figure, µs unless said."""
+    rows: list[tuple[str, ...]] = [("", *SIDES)]
+
+    def val(side: str, *path: str) -> str:
+        v: Any = results[side]
+        for p in path:
+            v = v.get(p) if isinstance(v, Mapping) else None
+        return "-" if v is None else (f"{v:.0f}" if isinstance(v, float) else str(v))
+
+    rows += [("exit", *(val(s, "exit") for s in SIDES)),
+             ("completed", *(val(s, "completed") for s in SIDES)),
+             ("rate (Hz)", *(val(s, "loop", "rate_hz") for s in SIDES)),
+             ("cycles", *(val(s, "loop", "cycles") for s in SIDES)),
+             ("missed release points", *(val(s, "loop", "missed") for s in SIDES)),
+             ("overruns", *(val(s, "loop", "overruns") for s in SIDES)),
+             ("process CPU (fraction of a core)", *(f"{results[s].get('cpu', 0):.2f}" for s in SIDES))]
+    for what in ("period", "compute", "lateness"):
+        for stat in ("min", "mean", "max", "stdev"):
+            rows.append((f"{what} {stat}", *(val(s, "loop", f"{what}_{stat}_us") for s in SIDES)))
+    rows += [("puck reply latency p50", *(val(s, "pucks", "latency_p50_us") for s in SIDES)),
+             ("puck reply latency p99", *(val(s, "pucks", "latency_p99_us") for s in SIDES)),
+             ("puck cycles missing replies", *(val(s, "pucks", "missed_cycles") for s in SIDES)),
+             ("rail replies late (ridden through)", *(val(s, "rail", "late") for s in SIDES)),
+             ("ring latency mean", *(val(s, "ring", "latency_us", "mean") for s in SIDES)),
+             ("ring latency max", *(val(s, "ring", "latency_us", "max") for s in SIDES))]
+    widths = [max(len(r[i]) for r in rows) for i in range(3)]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows)
+
+
+def finish(scenario: Scenario, out: Path, results: Mapping[str, Mapping[str, Any]], *,
+           others: dict[str, dict[str, Any]], plots: bool) -> Outcome:
+    """summary.json and the plots of one real-time run, as the simulated runner writes them."""
+    data = merge(out)
+    completed = all(bool(results[s].get("completed")) for s in SIDES)
+    reason = "; ".join(f"{s}: {results[s].get('reason', '')}" for s in SIDES
+                       if not results[s].get("completed"))
+    left = data.get("/left/cycle")
+    duration = float(left["t"][-1] - left["t"][0]) if left is not None and left["t"].size else 0.0
+    loops = {s: dict(results[s].get("loop", {})) for s in SIDES}
+    if left is None or not left["t"].size:
+        summary: dict[str, Any] = {"scenario": scenario.name, "completed": False, "reason": reason,
+                                   "duration_s": 0.0, "cycles": 0, "missed_cycles": 0}
+    else:
+        summary = summarize(data, scenario, completed=completed, duration_s=duration, loops=loops,
+                            reason=reason)
+        summary["checks"] = [vars(c) for c in check(summary, scenario, others)]
+        if plots:
+            report.write_plots(out, data, scenario)
+    summary.setdefault("checks", [])
+    summary["mode"] = "realtime"
+    summary["realtime"] = {s: dict(results[s]) for s in SIDES}
+    report.write_summary(out / "summary.json", summary)
+    return Outcome(scenario, out, summary, (), data)
+
+
+async def _run_all(scenarios: Sequence[Scenario], out: Path, opts: Options) -> list[Outcome]:
+    outcomes: list[Outcome] = []
+    done: dict[str, dict[str, Any]] = {}
+    for sc in scenarios:
+        if sc.kind != "cell":
+            print(f"{sc.name}: a {sc.kind} scenario has no cell to run in real time; use --sim")
             continue
-        (out / given.name).mkdir(parents=True, exist_ok=True)
-        sc = given if period_s is None else at_period(given, out / given.name, period_s)
-        summary = asyncio.run(run_cell(sc, out / sc.name))
-        for side, loop in summary["loop"].items():
-            print(f"{sc.name} {side}: cycles={loop['cycles']} missed={loop['missed']} "
-                  f"overruns={loop['overruns']} period_us mean/max={loop['period_mean_us']:.0f}/"
-                  f"{loop['period_max_us']:.0f} compute_us mean/max={loop['compute_mean_us']:.0f}/"
-                  f"{loop['compute_max_us']:.0f} late_us mean/max={loop['lateness_mean_us']:.0f}/"
-                  f"{loop['lateness_max_us']:.0f}")
-        print(f"{sc.name}: completed={summary['completed']} {summary['reason']}")
-        ok = ok and all(c["ok"] for c in summary["checks"])
+        where = out / sc.name
+        where.mkdir(parents=True, exist_ok=True)
+        run = RealtimeRun(sc, where, opts)
+        task = asyncio.ensure_future(run.run())
+        loop = asyncio.get_running_loop()
+        loop.add_signal_handler(signal.SIGINT, task.cancel)
+        loop.add_signal_handler(signal.SIGTERM, task.cancel)
+        try:
+            results = await task
+        finally:
+            loop.remove_signal_handler(signal.SIGINT)
+            loop.remove_signal_handler(signal.SIGTERM)
+        o = finish(run.scenario, where, results, others=done, plots=opts.plots)
+        print(f"\n{sc.name}: cycle statistics of the arm daemons (µs)\n{cycle_table(results)}\n")
+        done[sc.name] = o.summary
+        outcomes.append(o)
+    return outcomes
+
+
+def run_realtime(scenarios: Sequence[Scenario], out: Path, opts: Options | None = None) -> int:
+    """Run ``scenarios`` one after the other in real time; 0 if every check passed."""
+    opts = opts or Options()
+    try:
+        outcomes = asyncio.run(_run_all(scenarios, out, opts))
+    except asyncio.CancelledError:
+        print("wamcell run --realtime: interrupted", file=sys.stderr)
+        return 130
+    except WamcellError as e:
+        print(f"wamcell run --realtime: {e}", file=sys.stderr)
+        return 2
+    if not outcomes:
+        return 2
+    for o in outcomes:  # comparisons with runs made later in the same invocation
+        if o.scenario.checks.harder_than and "peak_stiffness_force" in o.summary:
+            others = {x.scenario.name: x.summary for x in outcomes}
+            o.summary["checks"] = [vars(c) for c in check(o.summary, o.scenario, others)]
+            report.write_summary(o.out / "summary.json", o.summary)
+    full = [o for o in outcomes if "peak_stiffness_force" in o.summary]
+    if len(full) > 1 and opts.plots:
+        runs = {o.scenario.name: (o.data, o.scenario) for o in full}
+        report.write_comparison(out / "constant_vs_variable.png", runs)
+    if full:
+        print(side_by_side(full))
+    print(f"\nwritten to {out}/")
+    ok = bool(full) and len(full) == len(outcomes) and all(c["ok"] for o in full for c in o.summary["checks"])
     return 0 if ok else 1
+
