@@ -253,6 +253,11 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     ap.add_argument("--period", type=float, metavar="S",
                     help="--realtime only: control period, s (default: the scenario's, 0.002)")
+    ap.add_argument("--peer-timeout", type=float, default=0.0, metavar="S",
+                    help="--realtime only: the scenario's peer timeout for this run, s (default: "
+                         "its own; a loaded host stalls longer than the scenarios' 20 ms)")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="--realtime only: the cell and both daemons under SCHED_FIFO at priority N")
     ap.add_argument("--devices", choices=("emulated", "direct"), default="emulated",
                     help="--sim only: the arms' pucks on emulated CAN buses (default), or the "
                          "daemons reading the plant directly")
@@ -268,9 +273,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scenarios = [load_named(n) for n in names]
         if args.realtime:
-            from daemons.realtime import run_realtime
+            from daemons.realtime import Options, run_realtime
 
-            return run_realtime(scenarios, args.out, args.period)
+            opts = Options(period_s=args.period or 0.0, peer_timeout_s=args.peer_timeout,
+                           rt_priority=args.rt_priority, plots=not args.no_plots)
+            return run_realtime(scenarios, args.out, opts)
         outcomes: list[Outcome] = []
         done: dict[str, dict[str, Any]] = {}
         for sc in scenarios:

@@ -1,152 +1,113 @@
-"""``wamcell-arm --config left.toml``: one arm's control daemon, in real time.
+"""``wamcell-arm --config left.toml [--set KEY=VALUE ...]``: one arm's control daemon.
 
-Composes the puck driver (CAN: ``open_can``), the rail driver (DMC over ``open_stream``), the
-controller and a shm_ring node (zenoh, explicit endpoints) around :class:`ArmDaemon`, on a
-:class:`~wamcell.clock.RealClock`. Signals: SIGTERM/SIGINT ramp to a safe hold, then idle;
-SIGHUP reloads the impedance gains from the scenario file (refused, with the reason logged,
-if they do not validate). Logs go to stdout (journald-ready, :mod:`daemons.logs`); systemd is
-told READY/STATUS/WATCHDOG/STOPPING (:mod:`daemons.systemd`).
+Reads the daemon config (:mod:`daemons.arm.config`) and its scenario, opens the ring, the CAN
+bus and the Galil, runs the task of thesis A.3 at the scenario's rate
+(:mod:`daemons.arm.app`) and exits with
 
-Exit status: 0 when the arm ended idle after a graceful stop, 1 after a fault, 2 for bad
-configuration.
+====  ==============================================================================
+0     the task completed (through HOLD to its graceful stop)
+1     it ended without completing: stopped (SIGTERM), or holding after a lost peer
+2     bad arguments, config or scenario (nothing was started)
+3     a fault took the arm safe (the reason is logged)
+4     could not start: CAN, the Galil, the ring, or no peer within ``loop.peer_wait_s``
+====  ==============================================================================
+
+Under systemd (``daemons/systemd/wamcell-arm@.service``, ``Type=notify``) it sends READY=1 once
+start-up is done, STATUS= on every task transition, WATCHDOG=1 from the control loop and
+STOPPING=1 at the end. SIGTERM (and SIGINT) stop it gracefully; SIGHUP reloads the impedance
+gains from the scenario file after validating them. Logs go to stdout (:mod:`daemons.logs`).
+
+``--check`` loads and validates the config and the scenario, prints the effective config and
+exits (0, or 2 with the reason).
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import dataclasses
 import json
 import logging
+import os
 import signal
 import sys
-import time
-from collections.abc import AsyncIterator
-from dataclasses import asdict, replace
-from pathlib import Path
+from collections.abc import Callable, Coroutine
+from typing import Any
 
 from daemons import logs
-from daemons.arm.adapters import DriverPucks
-from daemons.arm.config import ArmConfig
-from daemons.arm.control import ImpedanceLaw
-from daemons.arm.daemon import ArmDaemon, Result
-from daemons.arm.estimator import KalmanEstimator
-from daemons.arm.ring import make_ring_port
-from daemons.puck.config import DriverConfig
-from daemons.puck.driver import PuckDriver
-from daemons.rail.config import RailConfig
-from daemons.rail.driver import RailDriver
-from daemons.scenario import Gains, Scenario, load_named
-from daemons.states import State
-from daemons.systemd import Notifier
-from daemons.telemetry import TelemetryWriter
-from wamcell.clock import RealClock
-from wamcell.config import config_arguments, config_from_args
-from wamcell.errors import ConfigError, WamcellError
-from wamcell.links.base import CanLink
-from wamcell.links.can import open_can
-from wamcell.links.candump import CandumpWriter
-from wamcell.protocols.frame import CanFrame
-
-log = logging.getLogger("wamcell.arm")
+from daemons.arm.app import EXIT_CONFIG, ArmProcess
+from daemons.arm.config import ArmConfig, load, load_scenario, scenario_path
+from daemons.scenario import Scenario
+from wamcell.config import config_arguments
+from wamcell.errors import ConfigError
 
 
-class LoggedLink:
-    """A CAN link whose traffic (both directions) also goes to a candump log."""
-
-    def __init__(self, inner: CanLink, writer: CandumpWriter) -> None:
-        self.inner, self.writer = inner, writer
-
-    async def send(self, frame: CanFrame) -> None:
-        await self.inner.send(frame)
-        self.writer.write_nowait(frame)
-
-    async def recv(self, timeout: float | None = None) -> CanFrame:
-        frame = await self.inner.recv(timeout)
-        self.writer.write_nowait(frame)
-        return frame
-
-    async def __aiter__(self) -> AsyncIterator[CanFrame]:
-        while True:
-            yield await self.recv()
-
-    async def aclose(self) -> None:
-        await self.inner.aclose()
-        await self.writer.aclose()
+def parse(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="wamcell-arm", description=__doc__.splitlines()[0])
+    config_arguments(ap)
+    ap.add_argument("--check", action="store_true", help="validate, print the effective config, exit")
+    return ap.parse_args(argv)
 
 
-def rail_config(cfg: ArmConfig, scenario: Scenario) -> RailConfig:
-    r = scenario.rail
-    return RailConfig(url=cfg.galil, name=cfg.side, counts_per_m=r.counts_per_m, speed=r.speed,
-                      accel=r.accel, decel=r.decel, home_speed=r.home_speed, initial_pa=r.initial_pa,
-                      cycle_timeout_s=cfg.rail_timeout_s)
-
-
-def _reload_gains(cfg: ArmConfig) -> Gains:
-    return load_named(cfg.scenario).gains
-
-
-async def run(cfg: ArmConfig) -> Result:
-    """Run one arm until its task ends, a fault, or SIGTERM."""
-    scenario = load_named(cfg.scenario)
-    clock = RealClock(cfg.spin_s)
-    link: CanLink = await open_can(cfg.can)
-    if cfg.candump:
-        link = LoggedLink(link, CandumpWriter(cfg.candump, channel=cfg.side))
-    puck_cfg = DriverConfig(probe_window_s=cfg.probe_window_s, cycle_timeout_s=cfg.cycle_timeout_s)
-    if cfg.home:
-        puck_cfg = replace(puck_cfg, home=cfg.home)
-    driver = PuckDriver(link, clock, puck_cfg)
-    rail = RailDriver(rail_config(cfg, scenario), clock=clock)
-    ring = make_ring_port(cfg.ring, clock, side=cfg.side, peer_side=cfg.peer_side)
-    tel = None
-    if cfg.telemetry:
-        tel = TelemetryWriter(cfg.telemetry, epoch_ns=time.time_ns() - round(clock.now() * 1e9))
-    notifier = Notifier()
-    daemon = ArmDaemon(scenario, cfg.side, clock=clock, pucks=DriverPucks(driver), rail=rail,
-                       ring=ring,
-                       law=ImpedanceLaw(scenario, cfg.side), leader=cfg.leader,
-                       estimator=KalmanEstimator(scenario), telemetry=tel, notifier=notifier)
+async def run(cfg: ArmConfig, scenario: Scenario, path: str) -> int:
+    """Run one arm daemon until its task ends; the exit code."""
+    proc = ArmProcess(cfg, scenario, path)
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGTERM, signal.SIGINT):
-        loop.add_signal_handler(sig, daemon.request_stop)
-    loop.add_signal_handler(signal.SIGHUP, daemon.request_reload, lambda: _reload_gains(cfg))
+        loop.add_signal_handler(sig, proc.request_stop, sig.name)
+    loop.add_signal_handler(signal.SIGHUP, proc.request_reload)
     try:
-        await ring.open()
-        return await daemon.run()
+        return (await proc.run()).code
     finally:
+        # the outcome is decided: a late SIGTERM (the runner stopping a peer that has just
+        # finished) must not turn it into "killed by a signal" while the process tears down
         for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
             loop.remove_signal_handler(sig)
-        await ring.aclose()
-        await rail.aclose()
-        await link.aclose()
-        if tel is not None:
-            tel.close()
-        notifier.close()
+            signal.signal(sig, signal.SIG_IGN)
+
+
+def _runner(use_uvloop: bool) -> Callable[[Coroutine[Any, Any, int]], int]:
+    factory = None
+    if use_uvloop:
+        try:
+            import uvloop
+        except ImportError:
+            pass
+        else:
+            factory = uvloop.new_event_loop
+
+    def go(main: Coroutine[Any, Any, int]) -> int:
+        with asyncio.Runner(loop_factory=factory) as runner:
+            return runner.run(main)
+    return go
+
+
+def realtime_scheduling(priority: int) -> None:
+    """``SCHED_FIFO`` at ``priority`` for this process (threads started later inherit it)."""
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="wamcell-arm", description=__doc__.splitlines()[0])
-    config_arguments(ap)
-    ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
-    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
-    logs.setup(logging.DEBUG if args.verbose else logging.INFO)
+    args = parse(sys.argv[1:] if argv is None else argv)
     try:
-        cfg = config_from_args(ArmConfig, args)
+        cfg = load(args.config, args.overrides)
+        logs.setup(getattr(logging, cfg.log_level.upper()))
+        path = scenario_path(cfg, args.config)
+        scenario = load_scenario(cfg, args.config)
     except ConfigError as e:
         print(f"wamcell-arm: {e}", file=sys.stderr)
-        return 2
-    try:
-        result = asyncio.run(run(cfg))
-    except ConfigError as e:
-        print(f"wamcell-arm: {e}", file=sys.stderr)
-        return 2
-    except WamcellError as e:
-        log.error("%s: %s", cfg.side, e)
-        return 1
-    if cfg.result:
-        out = {**asdict(result), "state": result.state.name}
-        Path(cfg.result).write_text(json.dumps(out, indent=2) + "\n")
-    return 0 if result.state == State.IDLE else 1
+        return EXIT_CONFIG
+    if cfg.loop.rt_priority:
+        try:
+            realtime_scheduling(cfg.loop.rt_priority)
+        except OSError as e:
+            print(f"wamcell-arm: loop.rt_priority = {cfg.loop.rt_priority}: {e}", file=sys.stderr)
+            return EXIT_CONFIG
+    if args.check:
+        print(json.dumps({"config": dataclasses.asdict(cfg), "scenario": scenario.source,
+                          "period_s": scenario.period_s}, indent=2, default=str))
+        return 0
+    return _runner(cfg.loop.uvloop)(run(cfg, scenario, path))
 
 
 if __name__ == "__main__":
