@@ -118,11 +118,19 @@ class SafetyConfig:
     #: reference §8.4: the heartbeat timeout and resulting state are unknown; the issue's
     #: choice is 50 ms of no group-3 position traffic while ACTIVE -> IDLE.
     heartbeat_timeout_s: float = 0.05
+    #: a heartbeat check that fires more than this late (the emulator process itself was
+    #: stalled) is made once more this long later, after the frames that waited are handled
+    #: -- the host is not blamed for the emulator's stall (0 = judge at once)
+    heartbeat_grace_s: float = 0.002
     #: VL2 exceeded -> IDLE; still above VL2 after this long -> E-stop (wiki)
     velocity_estop_s: float = 0.5
     #: the elbow point: this far along the forearm from the elbow (wiki: 350 mm)
     elbow_point_m: float = 0.35
     vers: int = 170
+
+    def __post_init__(self) -> None:
+        require(self.heartbeat_timeout_s > 0, "heartbeat_timeout_s", self.heartbeat_timeout_s, "> 0 s")
+        require(self.heartbeat_grace_s >= 0, "heartbeat_grace_s", self.heartbeat_grace_s, ">= 0 s")
 
 
 @dataclass(frozen=True)

@@ -73,6 +73,8 @@ class SafetyPuck(Puck):
         self._button_until = -math.inf
         self._last_position = -math.inf
         self._hb_armed = False
+        self._hb_due = -math.inf
+        self._hb_deferred = False
         self._p2jp = transmission("wam7w").p2jp[:4, :4]
         self._counts: dict[int, int] = {}
         self._prev: tuple[float, np.ndarray] | None = None
@@ -125,12 +127,22 @@ class SafetyPuck(Puck):
     def _arm_heartbeat(self, delay: float) -> None:
         if not self._hb_armed:
             self._hb_armed = True
+            self._hb_due = self.ctx.now() + delay
             self.ctx.call_later(delay, self._check_heartbeat)
 
     def _check_heartbeat(self) -> None:
         self._hb_armed = False
         if self.mode != SafetyMode.ACTIVE:
             return
+        grace = self.cfg.heartbeat_grace_s
+        if grace > 0 and not self._hb_deferred and self.ctx.now() - self._hb_due > grace:
+            # the check itself is late: the emulator was not running (a loaded machine), and
+            # the host's frames of that time may still wait in its input. A real safety puck
+            # never stalls, so judge once more after that input is handled.
+            self._hb_deferred = True
+            self._arm_heartbeat(grace)
+            return
+        self._hb_deferred = False
         silent_for = self.ctx.now() - self._last_position
         if silent_for >= self.cfg.heartbeat_timeout_s - 1e-9:
             self._fault("heartbeat", f"heartbeat: no position traffic for {silent_for * 1e3:.1f} ms")

@@ -81,6 +81,12 @@ async def until_active(drv: PuckDriver, loop: PeriodicLoop, *, rearm_after_s: fl
     raise AssertionError(f"safety puck not ACTIVE after {attempts} re-arms: {drv.events}")
 
 
+def _clock() -> RealClock:
+    # no final busy-wait before each tick: on a shared 2-core machine the spin takes CPU the
+    # emulator needs (the ~1 ms later wake-ups are figures for benchmarks/puck_cycle.py)
+    return RealClock(spin_s=0.0)
+
+
 def _config() -> DriverConfig:
     # real time on a shared 2-core machine: a wider enumeration window than libbarrett's
     # 1 ms, and 0.5 s of position silence before the diagnosis rather than 50 ms (either
@@ -89,7 +95,7 @@ def _config() -> DriverConfig:
 
 
 async def test_startup_cycles_estop_and_recovery_over_socketcand() -> None:
-    clock = RealClock()
+    clock = _clock()
     async with emulator() as emu:
         link = await open_can(emu["serve"])
         drv = PuckDriver(link, clock, _config())
@@ -145,7 +151,7 @@ async def test_python_can_logger_sees_the_traffic(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 async def test_sixty_seconds_at_500_hz_over_socketcand() -> None:
-    clock = RealClock()
+    clock = _clock()
     async with emulator() as emu:
         link = await open_can(emu["serve"])
         drv = PuckDriver(link, clock, _config())

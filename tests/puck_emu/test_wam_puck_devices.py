@@ -252,6 +252,55 @@ def test_safety_pen_and_pendant() -> None:
     run(s, MANUAL)
 
 
+class _StallCtx:
+    """A BusContext whose time the test moves by hand (a stalled emulator process)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.timers: list[tuple[float, Callable[[], None]]] = []
+
+    def now(self) -> float:
+        return self.t
+
+    def call_later(self, delay: float, fn: Callable[[], None]) -> None:
+        self.timers.append((self.t + delay, fn))
+
+    def fault(self, kind: str, node: int) -> None:
+        return None
+
+    def fire_at(self, t: float) -> None:
+        """Time jumps to ``t`` (the process was frozen); the timers due by then fire."""
+        self.t = t
+        due = [x for x in self.timers if x[0] <= t]
+        self.timers = [x for x in self.timers if x[0] > t]
+        for _, fn in due:
+            fn()
+
+
+@pytest.mark.parametrize("frame_waited", [True, False])
+def test_heartbeat_does_not_blame_the_host_for_an_emulator_stall(frame_waited: bool) -> None:
+    from emulators.wam_puck.config import SafetyConfig
+    from emulators.wam_puck.safety import SafetyPuck
+
+    ctx = _StallCtx()
+    safety = SafetyPuck(ctx, SafetyConfig(), PendantConfig(mode="manual"), lambda m, why: None,
+                        monitor_vers=30)
+    safety.press("idle")
+    safety.press("activate")
+    position = puck.make_position_reply(1, 1000)
+    ctx.fire_at(0.04)
+    safety.overhear(position)  # host traffic at 40 ms; the check is due at 90 ms
+    ctx.fire_at(0.12)  # the emulator wakes 30 ms late: the check defers by the grace
+    assert safety.mode == SafetyMode.ACTIVE
+    if frame_waited:
+        safety.overhear(position)  # the position traffic that waited in its input
+    ctx.fire_at(0.125)
+    if frame_waited:
+        assert safety.mode == SafetyMode.ACTIVE and safety.levels["heartbeat"] == puck.Level.SAFE
+    else:  # the host really was silent: the fault, one grace period later
+        assert safety.mode == SafetyMode.IDLE and safety.levels["heartbeat"] == puck.Level.FAULT
+
+
 def test_auto_pendant_idles_at_start_and_activates_after_zero() -> None:
     async def s(h: Host) -> None:
         await h.clock.sleep_until(0.06)
