@@ -30,6 +30,7 @@ Defined reactions (asserted by the component tests):
   then diagnose (``diagnose_timeout_s`` per GET) --
   safety MODE = ESTOP → :class:`SafetyFault` (state ESTOP); that puck in monitor →
   :class:`DeviceError` (reset); nothing answers → :class:`LinkTimeout` (bus silent);
+* a MODE poll reading ESTOP: :class:`SafetyFault` at once (state ESTOP);
 * the safety puck leaving ACTIVE (heartbeat, TL2, VL2, Shift-Idle): torques go to zero,
   ``stats.safety_faults`` counts it; :meth:`recover` re-arms;
 * unsupported firmware (VERS without a property table) or missing arm pucks at start-up:
@@ -155,6 +156,9 @@ class PuckDriver(StartupSteps):
         polls = self.cfg.safety_poll_cycles
         if polls and self.stats.cycles % polls == 0:
             await self._poll_safety()
+        if self.safety_mode == SafetyMode.ESTOP:  # a MODE poll saw it: no need to wait for silence
+            self.state = DriverState.ESTOP
+            raise SafetyFault(0, "E-stop: the safety puck reports ESTOP", device="safety")
         if self.book.silent():
             await self._diagnose()
         return self.q

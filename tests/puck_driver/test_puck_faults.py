@@ -309,6 +309,17 @@ def test_estop_detected_then_recovered_after_shift_idle() -> None:
     run(scenario)
 
 
+def test_estop_seen_by_the_mode_poll_stops_at_once() -> None:
+    # no waiting for 1000 silent cycles: the next MODE poll (every 25 cycles) reads ESTOP
+    async def scenario(cell: Cell) -> None:
+        cell.emu.press("estop")
+        with pytest.raises(SafetyFault, match="reports ESTOP"):
+            await cell.cycles(cell.drv.cfg.safety_poll_cycles + 2)
+        assert cell.drv.state == DriverState.ESTOP
+
+    run(scenario, dcfg=DriverConfig(max_missed_cycles=1000))
+
+
 def test_heartbeat_fault_zeroes_torques_and_rearms() -> None:
     async def scenario(cell: Cell) -> None:
         await cell.cycles(5, [1.0, 0, 0, 0, 0, 0, 0])

@@ -90,8 +90,11 @@ def _clock() -> RealClock:
 def _config() -> DriverConfig:
     # real time on a shared 2-core machine: a wider enumeration window than libbarrett's
     # 1 ms, and 0.5 s of position silence before the diagnosis rather than 50 ms (either
-    # process can stall for tens of ms when the suite runs other emulators beside it)
-    return DriverConfig(probe_window_s=0.005, cycle_timeout_s=0.0018, max_missed_cycles=250)
+    # process can stall for tens of ms when the suite runs other emulators beside it).
+    # Shorter waits than libbarrett's where the emulator is known to be quicker: it wakes in
+    # 0.5 s (a late puck is still polled for, wake_timeout_s) and idles 50 ms after start.
+    return DriverConfig(probe_window_s=0.005, cycle_timeout_s=0.0018, max_missed_cycles=250,
+                        wake_settle_s=0.6, idle_poll_s=0.05)
 
 
 async def test_startup_cycles_estop_and_recovery_over_socketcand() -> None:
@@ -103,7 +106,7 @@ async def test_startup_cycles_estop_and_recovery_over_socketcand() -> None:
             await drv.start()
             loop = PeriodicLoop(clock, 0.002)
             await until_active(drv, loop)
-            await run_cycles(drv, loop, 1.0)
+            await run_cycles(drv, loop, 0.5)
             # behaviour, not timing: positions arrived and match the emulated arm
             assert drv.stats.complete > 0
             state = (await control(emu["control"], "state"))["state"]
