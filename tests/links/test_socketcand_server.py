@@ -125,6 +125,23 @@ async def read_element(reader: asyncio.StreamReader) -> bytes:
     return (await asyncio.wait_for(reader.readuntil(b">"), 5)).strip()
 
 
+async def test_rawmode_ok_stays_alone_for_a_slow_client(server: SocketcandServer) -> None:
+    # python-can compares its one recv(256) after < rawmode > with "< ok >": a frame written
+    # behind it breaks the connect. A client that reads 200 ms late (a loaded machine) on a
+    # busy bus must still get the "< ok >" alone; the frame follows.
+    device = server.attach("dev")
+    reader, writer = await raw_client(server.port)
+    writer.write(b"< open can0 >")
+    assert await read_element(reader) == b"< ok >"
+    writer.write(b"< rawmode >")
+    await server.wait_clients(1)
+    await device.send(CanFrame(0x123, b"\x01"))
+    await asyncio.sleep(0.2)  # the slow client, not a readiness wait
+    assert await asyncio.wait_for(reader.read(256), 5) == b"< ok >"
+    assert (await read_element(reader)).startswith(b"< frame 123 ")
+    writer.close()
+
+
 async def test_garbage_gets_error_replies_and_others_are_unaffected(
         server: SocketcandServer, pycan_client: ClientFactory) -> None:
     device = server.attach("dev")
@@ -171,7 +188,9 @@ async def test_persistent_garbage_is_disconnected(
 
 
 async def test_stalled_client_does_not_block_the_bus(pycan_client: ClientFactory) -> None:
-    async with SocketcandServer(client_capacity=3000, client_sndbuf=4096) as srv:
+    # no handshake grace: the burst starts only after both handshakes, and the listen-only
+    # fast client must get frames at once (a held queue of 3000 would overflow)
+    async with SocketcandServer(client_capacity=3000, client_sndbuf=4096, handshake_grace_s=0.0) as srv:
         device = srv.attach()
         reader, writer = await raw_client(srv.port, rcvbuf=4096)
         writer.write(b"< open can0 >< rawmode >")

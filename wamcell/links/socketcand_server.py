@@ -47,7 +47,9 @@ class SocketcandServer:
     ``handshake_grace_s``: python-can's client reads the ``< ok >`` after ``< rawmode >``
     with one ``recv`` and compares the whole string, so a frame written right behind it can
     break the handshake. Frames for a new client are therefore held (queued, not lost)
-    until the client first sends something or this grace time has passed.
+    until the client first sends something or this grace time has passed. 0.5 s: a client
+    process on a loaded machine can take 100 ms or more between its send and its recv; a
+    listen-only client (``can.logger``) merely sees its first frames that much later.
 
     ``client_sndbuf`` sets SO_SNDBUF of client sockets (``None``: the kernel's, which
     autotunes to megabytes on loopback) -- how much a stalled client can have in flight.
@@ -55,7 +57,7 @@ class SocketcandServer:
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, channel: str = "can0", *,
                  bus: MemoryBus | None = None, client_capacity: int = 65536,
-                 handshake_grace_s: float = 0.05, max_errors: int = 8,
+                 handshake_grace_s: float = 0.5, max_errors: int = 8,
                  client_sndbuf: int | None = None) -> None:
         self.host = host
         self.channel = channel
