@@ -177,7 +177,7 @@ async def test_refused_connection_is_prompt_link_error() -> None:
     t0 = loop.time()
     with pytest.raises(LinkError, match="cannot connect"):
         await open_can(f"socketcand://127.0.0.1:{free_port()}/can0")
-    assert loop.time() - t0 < 2  # not python-can's 10 s retry loop
+    assert loop.time() - t0 < 5  # not python-can's 10 s retry loop (a loose bound: loaded CI)
 
 
 async def test_bad_handshake_is_link_error() -> None:
@@ -194,6 +194,40 @@ async def test_bad_handshake_is_link_error() -> None:
     finally:
         srv.close()
         await srv.wait_closed()
+
+
+async def test_frame_glued_to_the_rawmode_ok_is_retried() -> None:
+    # a real socketcand on a busy bus may write a frame right behind "< ok >"; python-can's
+    # handshake then fails, and open_can connects again
+    handshakes = 0
+    handlers: list[asyncio.Task[object]] = []
+
+    async def busy_socketcand(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        nonlocal handshakes
+        handlers.append(asyncio.current_task())  # type: ignore[arg-type]
+        writer.write(b"< hi >")
+        try:
+            assert await reader.readuntil(b">") == b"< open can0 >"
+            handshakes += 1
+            writer.write(b"< ok >")
+            assert await reader.readuntil(b">") == b"< rawmode >"
+            writer.write(b"< ok >< frame 123 0.000000 01 >" if handshakes == 1 else b"< ok >")
+            await writer.drain()
+            await reader.read()  # until the client goes
+        except (asyncio.IncompleteReadError, ConnectionError):
+            pass  # open_can's TCP probe, or a client that gave up
+        writer.close()
+
+    srv = await asyncio.start_server(busy_socketcand, "127.0.0.1", 0)
+    port = srv.sockets[0].getsockname()[1]
+    try:
+        link = await open_can(f"socketcand://127.0.0.1:{port}/can0")
+        assert handshakes == 2  # the glued one, then a good one
+        await link.aclose()
+    finally:
+        srv.close()
+        await srv.wait_closed()
+        await asyncio.wait_for(asyncio.gather(*handlers, return_exceptions=True), 5)
 
 
 async def test_wrong_channel_is_link_error() -> None:

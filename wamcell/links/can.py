@@ -277,14 +277,21 @@ async def open_can(url: str, *, rx_capacity: int | None = None,
         await _probe_tcp(url, kwargs["host"], kwargs["port"], connect_timeout)
     if interface == "socketcan" and not kernel_has_can():
         raise LinkError(f"{url}: kernel has no AF_CAN (SocketCAN)")
-    try:
-        # Constructors block (TCP connect and handshake), so they run off the loop.
-        bus = await asyncio.wait_for(
-            asyncio.to_thread(can.Bus, interface=interface, **kwargs), connect_timeout)
-    except TimeoutError:
-        raise LinkError(f"{url}: no answer within {connect_timeout} s") from None
-    except (can.CanError, OSError, ValueError, ImportError) as exc:
-        raise LinkError(f"{url}: cannot open: {exc}") from exc
+    for attempt in range(1, HANDSHAKE_ATTEMPTS + 1):
+        try:
+            # Constructors block (TCP connect and handshake), so they run off the loop.
+            bus = await asyncio.wait_for(
+                asyncio.to_thread(can.Bus, interface=interface, **kwargs), connect_timeout)
+            break
+        except TimeoutError:
+            raise LinkError(f"{url}: no answer within {connect_timeout} s") from None
+        except can.CanError as exc:
+            _shut_half_open(exc)
+            if interface == "socketcand" and _glued_ok(exc) and attempt < HANDSHAKE_ATTEMPTS:
+                continue
+            raise LinkError(f"{url}: cannot open: {exc}") from exc
+        except (OSError, ValueError, ImportError) as exc:
+            raise LinkError(f"{url}: cannot open: {exc}") from exc
     if interface == "socketcand":
         _quiet_socketcand_log()
         sock = getattr(bus, "_SocketCanDaemonBus__socket", None)
@@ -292,6 +299,31 @@ async def open_can(url: str, *, rx_capacity: int | None = None,
             return PythonCanLink(bus, url, rx_capacity=rx_capacity, fd=sock.fileno(),
                                  close_check=_socketcand_eof_check(sock))
     return PythonCanLink(bus, url, rx_capacity=rx_capacity)
+
+
+#: connects to a socketcand server whose "< ok >" came with a frame glued behind it
+HANDSHAKE_ATTEMPTS = 3
+
+
+def _glued_ok(exc: can.CanError) -> bool:
+    """python-can's handshake compares one ``recv(256)`` with ``< ok >``: on a busy bus a
+    real socketcand may write the first frame right behind it (our server holds frames back,
+    ``handshake_grace_s``). That -- the expected element and more -- is worth a new connect;
+    anything else is not a socketcand answer at all."""
+    return str(exc).startswith("Expected '< ok >' got: '< ok ><")
+
+
+def _shut_half_open(exc: BaseException) -> None:
+    """Shut down the bus whose constructor raised ``exc``: python-can leaves the TCP socket of
+    a failed socketcand handshake open (the server would wait on it until a GC)."""
+    tb = exc.__traceback__
+    while tb is not None:
+        bus = tb.tb_frame.f_locals.get("self")
+        if isinstance(bus, can.BusABC):
+            with contextlib.suppress(Exception):
+                bus.shutdown()
+            return
+        tb = tb.tb_next
 
 
 async def _probe_tcp(url: str, host: str, port: int, timeout: float) -> None:
