@@ -34,7 +34,7 @@ from daemons.arm.control import ImpedanceLaw
 from daemons.arm.daemon import ArmDaemon, Result
 from daemons.arm.estimator import KalmanEstimator
 from daemons.arm.ports import Pucks, Rail
-from daemons.arm.ringnode import NodeRing
+from daemons.arm.ring import make_ring_port
 from daemons.planar import run_planar
 from daemons.puck.config import DriverConfig
 from daemons.puck.driver import PuckDriver
@@ -44,7 +44,6 @@ from daemons.scenario import Scenario, load_named
 from daemons.summary import check, summarize
 from daemons.telemetry import CELL_TRUTH, TelemetryWriter, read
 from shm_ring.config import RingConfig
-from shm_ring.factory import make_node
 from shm_ring.memory import MemoryRing as ShmMemoryRing
 from wamcell.clock import SimClock, run_sim
 from wamcell.errors import WamcellError
@@ -118,18 +117,18 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
                                                         log_dir=out)
     await cell.start()
     memory = ShmMemoryRing()
-    nodes = [make_node(RingConfig(node_id=i, nodes=(0, 1), transport="memory",
-                                  period_s=scenario.period_s), clock, memory=memory, incarnation=i + 1)
-             for i in range(2)]
-    for node in nodes:
-        await node.open()
+    rings = [make_ring_port(RingConfig(node_id=i, nodes=(0, 1), transport="memory",
+                                       period_s=scenario.period_s, heartbeat_s=scenario.period_s),
+                            clock, side=side, peer_side=other, memory=memory)
+             for i, (side, other) in enumerate(SIDES)]
+    for ring in rings:
+        await ring.open()
     tel.channel("/cell/truth", CELL_TRUTH)
     arms = []
-    for i, (side, other) in enumerate(SIDES):
+    for i, (side, _) in enumerate(SIDES):
         pucks, rail = _parts(cell, side, clock, scenario)
-        ring = NodeRing(nodes[i], peer_id=1 - i, peer_side=other, period_s=scenario.period_s)
         arms.append(ArmDaemon(scenario, side, clock=clock, pucks=pucks, rail=rail,
-                              ring=ring, law=ImpedanceLaw(scenario, side),
+                              ring=rings[i], law=ImpedanceLaw(scenario, side),
                               leader=side == "left", estimator=KalmanEstimator(scenario),
                               telemetry=tel, log=logging.getLogger(f"wamcell.arm.{side}")))
 
@@ -149,8 +148,8 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     finally:
         watcher.cancel()
         await asyncio.gather(watcher, return_exceptions=True)
-        for node in nodes:
-            await node.close()
+        for ring in rings:
+            await ring.aclose()
         await cell.stop()
     progress.show(clock.now(), " ".join(f"{r.side}={r.state.name.lower()}" for r in results), final=True)
     return tuple(results)
@@ -254,6 +253,11 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     ap.add_argument("--period", type=float, metavar="S",
                     help="--realtime only: control period, s (default: the scenario's, 0.002)")
+    ap.add_argument("--peer-timeout", type=float, default=0.0, metavar="S",
+                    help="--realtime only: the scenario's peer timeout for this run, s (default: "
+                         "its own; a loaded host stalls longer than the scenarios' 20 ms)")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="--realtime only: the cell and both daemons under SCHED_FIFO at priority N")
     ap.add_argument("--devices", choices=("emulated", "direct"), default="emulated",
                     help="--sim only: the arms' pucks on emulated CAN buses (default), or the "
                          "daemons reading the plant directly")
@@ -269,9 +273,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scenarios = [load_named(n) for n in names]
         if args.realtime:
-            from daemons.realtime import run_realtime
+            from daemons.realtime import Options, run_realtime
 
-            return run_realtime(scenarios, args.out, args.period)
+            opts = Options(period_s=args.period or 0.0, peer_timeout_s=args.peer_timeout,
+                           rt_priority=args.rt_priority, plots=not args.no_plots)
+            return run_realtime(scenarios, args.out, opts)
         outcomes: list[Outcome] = []
         done: dict[str, dict[str, Any]] = {}
         for sc in scenarios:
