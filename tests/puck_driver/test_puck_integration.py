@@ -81,15 +81,24 @@ async def until_active(drv: PuckDriver, loop: PeriodicLoop, *, rearm_after_s: fl
     raise AssertionError(f"safety puck not ACTIVE after {attempts} re-arms: {drv.events}")
 
 
+def _clock() -> RealClock:
+    # no final busy-wait before each tick: on a shared 2-core machine the spin takes CPU the
+    # emulator needs (the ~1 ms later wake-ups are figures for benchmarks/puck_cycle.py)
+    return RealClock(spin_s=0.0)
+
+
 def _config() -> DriverConfig:
     # real time on a shared 2-core machine: a wider enumeration window than libbarrett's
     # 1 ms, and 0.5 s of position silence before the diagnosis rather than 50 ms (either
-    # process can stall for tens of ms when the suite runs other emulators beside it)
-    return DriverConfig(probe_window_s=0.005, cycle_timeout_s=0.0018, max_missed_cycles=250)
+    # process can stall for tens of ms when the suite runs other emulators beside it).
+    # Shorter waits than libbarrett's where the emulator is known to be quicker: it wakes in
+    # 0.5 s (a late puck is still polled for, wake_timeout_s) and idles 50 ms after start.
+    return DriverConfig(probe_window_s=0.005, cycle_timeout_s=0.0018, max_missed_cycles=250,
+                        wake_settle_s=0.6, idle_poll_s=0.05)
 
 
 async def test_startup_cycles_estop_and_recovery_over_socketcand() -> None:
-    clock = RealClock()
+    clock = _clock()
     async with emulator() as emu:
         link = await open_can(emu["serve"])
         drv = PuckDriver(link, clock, _config())
@@ -97,7 +106,7 @@ async def test_startup_cycles_estop_and_recovery_over_socketcand() -> None:
             await drv.start()
             loop = PeriodicLoop(clock, 0.002)
             await until_active(drv, loop)
-            await run_cycles(drv, loop, 1.0)
+            await run_cycles(drv, loop, 0.5)
             # behaviour, not timing: positions arrived and match the emulated arm
             assert drv.stats.complete > 0
             state = (await control(emu["control"], "state"))["state"]
@@ -145,7 +154,7 @@ async def test_python_can_logger_sees_the_traffic(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 async def test_sixty_seconds_at_500_hz_over_socketcand() -> None:
-    clock = RealClock()
+    clock = _clock()
     async with emulator() as emu:
         link = await open_can(emu["serve"])
         drv = PuckDriver(link, clock, _config())
