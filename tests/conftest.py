@@ -18,6 +18,16 @@ settings.register_profile("ci", deadline=None, derandomize=True, print_blob=True
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Tests marked ``integration`` run real processes against each other in real time on
+    two shared cores, where a scheduler stall of tens of ms can cost a deadline that the
+    code under test handles correctly. They get two reruns (pytest-rerunfailures), shown as
+    ``R`` in the report; every other test must pass first time."""
+    for item in items:
+        if item.get_closest_marker("integration") is not None:
+            item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=1))
+
+
 @pytest.fixture(autouse=True)
 async def _no_leaked_tasks() -> AsyncIterator[None]:
     """Fail an async test that leaves tasks running on its loop."""

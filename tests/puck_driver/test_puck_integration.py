@@ -147,7 +147,13 @@ async def test_python_can_logger_sees_the_traffic(tmp_path: Path) -> None:
             finally:
                 await link.aclose()
                 logger.send_signal(signal.SIGINT)
-                await asyncio.wait_for(logger.wait(), 10)
+                try:
+                    await asyncio.wait_for(logger.wait(), 10)
+                except TimeoutError:
+                    # python-can's socketcand client can spin on a closed socket and miss
+                    # SIGINT; never leave it running (it ate a core per leaked copy)
+                    logger.kill()
+                    await logger.wait()
         text = out.read_text()
         assert "ID:      001" in text and "ID:      426" in text  # the GET and the monitor's reply
 

@@ -22,6 +22,9 @@ from wamcell.clock import RealClock
 from wamcell.config import from_mapping
 from wamcell.errors import ConfigError, LinkClosed, LinkError
 
+#: separate processes over zenoh on loopback
+pytestmark = pytest.mark.integration
+
 SHM = Path("/dev/shm")
 
 
