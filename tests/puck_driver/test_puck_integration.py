@@ -127,6 +127,19 @@ async def test_startup_cycles_estop_and_recovery_over_socketcand() -> None:
             await link.aclose()
 
 
+async def _stop(proc: asyncio.subprocess.Process, grace: float = 5.0) -> None:
+    """SIGINT (the logger flushes and exits), SIGKILL after ``grace`` s. A child may ignore
+    SIGINT: it inherits an ignored disposition from the test process, and Python then installs
+    no KeyboardInterrupt handler -- it must not outlive the test, spinning on a closed socket."""
+    with contextlib.suppress(ProcessLookupError):
+        proc.send_signal(signal.SIGINT)
+    try:
+        await asyncio.wait_for(proc.wait(), grace)
+    except TimeoutError:
+        proc.kill()
+        await proc.wait()
+
+
 async def test_python_can_logger_sees_the_traffic(tmp_path: Path) -> None:
     async with emulator() as emu:
         host_port = emu["serve"].removeprefix("socketcand://").split("/")[0]
@@ -140,14 +153,15 @@ async def test_python_can_logger_sees_the_traffic(tmp_path: Path) -> None:
             try:
                 # until the logger is connected and logs our probes (its own start-up, python-can
                 # imports included, can take seconds on a loaded machine)
+                # ("ID:      426", not "426": that is also in many a timestamp)
                 deadline = asyncio.get_running_loop().time() + 60.0
-                while "426" not in out.read_text() and asyncio.get_running_loop().time() < deadline:
+                while ("ID:      426" not in out.read_text()
+                       and asyncio.get_running_loop().time() < deadline):
                     await link.send(make_get(1, 5))
                     await asyncio.sleep(0.05)
             finally:
                 await link.aclose()
-                logger.send_signal(signal.SIGINT)
-                await asyncio.wait_for(logger.wait(), 10)
+                await _stop(logger)
         text = out.read_text()
         assert "ID:      001" in text and "ID:      426" in text  # the GET and the monitor's reply
 
