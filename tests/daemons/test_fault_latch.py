@@ -18,6 +18,7 @@ import stat
 import threading
 from pathlib import Path
 
+import lab_configs as shipped
 import pytest
 
 from daemons.arm.__main__ import main
@@ -118,13 +119,13 @@ def test_a_run_that_dies_without_a_defined_exit_stays_latched(tmp_path: Path) ->
         galil.close()
 
 
-def test_the_unit_never_restarts_after_a_fault_and_waits_long_enough_to_home() -> None:
+def test_the_unit_never_restarts_after_a_fault_and_waits_long_enough_to_home(tmp_path: Path) -> None:
     unit = configparser.ConfigParser(strict=False, interpolation=None)
     unit.optionxform = str  # type: ignore[assignment,method-assign]
     unit.read_string((UNITS / "wamcell-arm@.service").read_text())
     svc = unit["Service"]
     assert "3" in svc["RestartPreventExitStatus"].split() and "2" in svc["RestartPreventExitStatus"].split()
-    left = load(UNITS / "left.toml")
+    left = load(shipped.install(tmp_path, "left"))
     rail = load_named(left.scenario).rail
     speed = left.rail.home_speed or rail.home_speed
     homing_s = rail.track_m * rail.counts_per_m / speed  # from the far end of the track

@@ -7,12 +7,14 @@ import json
 import tomllib
 from pathlib import Path
 
+import lab_configs as shipped
 import pytest
 
 from daemons.arm.__main__ import main
 from daemons.arm.app import EXIT_CONFIG, EXIT_START
 from daemons.arm.config import ArmConfig, load, load_scenario, scenario_path
 from experiments.realtime import arm_config, dump_toml
+from shm_ring import keys
 from wamcell.config import load_config
 from wamcell.errors import ConfigError
 from wamcell.protocols.status import CellReady
@@ -92,11 +94,30 @@ def test_realtime_writes_configs_the_daemon_loads(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("side", ["left", "right"])
-def test_the_shipped_lab_configs_load(side: str) -> None:
-    cfg = load(SHIPPED / f"{side}.toml")
+def test_the_shipped_lab_configs_load(side: str, tmp_path: Path) -> None:
+    path = shipped.install(tmp_path, side)
+    cfg = load(path)
     assert cfg.side == side and cfg.can.url == "socketcan://can0"
     assert load_scenario(cfg, SHIPPED / f"{side}.toml").name == "insertion"
-    assert all(ep.startswith("tcp/") for ep in (*cfg.ring.zenoh.listen, *cfg.ring.zenoh.connect))
+    # across the two PCs the ring is authenticated (issue 17): mutual TLS, zenoh's login, the ACL
+    z = cfg.ring.zenoh
+    assert z.listen or z.connect
+    assert all(ep.startswith("tls/") for ep in (*z.listen, *z.connect))
+    assert z.usrpwd_file == str(tmp_path / "ring" / "ring.users") and z.tls_dir == str(tmp_path / "ring")
+    assert z.acl
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_the_shipped_lab_configs_refuse_to_start_without_their_credentials(
+        side: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = shipped.install(tmp_path, side, make_keys=False)
+    assert main(["--config", str(path), "--check"]) == EXIT_CONFIG
+    err = capsys.readouterr().err.strip()
+    assert "usrpwd_file" in err and "ring.users" in err and len(err.splitlines()) == 1
+    assert keys.main([str(tmp_path / "ring"), "--san", "192.168.1.10"]) == 0
+    (tmp_path / "ring" / "ring.users").chmod(0o644)  # a loose secret is refused too
+    assert main(["--config", str(path), "--check"]) == EXIT_CONFIG
+    assert "mode 0600" in capsys.readouterr().err
 
 
 def test_the_unit_file_runs_the_program_with_its_config() -> None:
