@@ -42,6 +42,15 @@ def conditioning(j: Matrix) -> Conditioning:
     return Conditioning(sigma, np.diag(c_j).copy(), cond, float(np.prod(sigma)))
 
 
+def axis_conditioning(j: Matrix) -> Vector:
+    """``conditioning(j).axis`` alone -- the diagonal of sqrt(J Jᵀ) of (4.15), (6,) -- by the
+    same operations (``np.clip(x, 0, None)`` is ``np.maximum(x, 0)``), without the singular
+    values, condition, product and record the telemetry does not use (once per cycle)."""
+    lam, vecs = fastmath.eigh(j @ j.T)
+    out: Vector = ((vecs * np.sqrt(np.maximum(lam, 0.0))) @ vecs.T).diagonal().copy()
+    return out
+
+
 def manipulability(j: Matrix) -> float:
     """w = sqrt(det(J Jᵀ))."""
     return float(np.sqrt(max(np.linalg.det(j @ j.T), 0.0)))

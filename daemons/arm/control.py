@@ -28,7 +28,7 @@ from controller.friction import FrictionModel
 from controller.grasp import Grasp
 from controller.law import ArmState, CellArm, compute, estimate_object
 from controller.law import Gains as LawGains
-from controller.manipulability import conditioning
+from controller.manipulability import axis_conditioning
 from controller.nullspace import NullspaceGains
 from controller.object_model import ObjectParams
 from controller.object_pose import ObjectEstimate, ObjectTarget
@@ -154,7 +154,7 @@ class ImpedanceLaw:
             "x6": np.concatenate((pose[:3, 3], frames.matrix_rpy(pose[:3, :3]))),
             "e": d.error, "ed": d.error_rate, "f_stiff": d.stiffness_force,
             "stiffness": self._tangent(gains.stiffness, d.error),
-            "f_obj": d.object_wrench, "manip": conditioning(j).axis,
+            "f_obj": d.object_wrench, "manip": axis_conditioning(j),
         }
         own = d.estimate
         if not inp.cooperative:  # the solo view estimates the tool: move it to the object

@@ -17,8 +17,8 @@ while the object is away, which is most of the time; then :meth:`clear` records 
 
 from __future__ import annotations
 
-import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,17 +50,37 @@ class ContactReport:
     displacement: Vector = field(default_factory=lambda: np.zeros(3))
 
 
-_I1, _I2 = [1, 2, 0], [2, 0, 1]
+_I1, _I2 = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 
 def _cross(a: Vector, b: Vector) -> Vector:
     """``np.cross(a, b)`` over the last axis of float64 arrays (broadcast): the same products
     and differences per component (a1 b2 - a2 b1, ...), without np.cross's per-call checks
-    and axis moves (several µs, every substep in contact). Written into a C-ordered array as
-    np.cross's is: a reduction over it (``.sum(axis=0)``) then adds in the same order."""
-    out: Vector = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    np.subtract(a[..., _I1] * b[..., _I2], a[..., _I2] * b[..., _I1], out=out)
+    and axis moves (several µs, every substep in contact). The components are gathered with
+    ``take`` on index arrays made once (a list index costs ~2 µs per gather); the difference
+    of two C-ordered products is a new C-ordered array, as np.cross's is: a reduction over it
+    (``.sum(axis=0)``) then adds in the same order."""
+    out: Vector = a.take(_I1, axis=-1) * b.take(_I2, axis=-1) - a.take(_I2, axis=-1) * b.take(_I1, axis=-1)
     return out
+
+
+def _pick_einsum() -> Callable[..., Vector]:
+    """``np.einsum`` without its Python wrapper: with ``optimize`` off (its default) the
+    wrapper only hands the operands to this C function, so the numbers are the same."""
+    try:
+        import importlib
+
+        c_einsum: Callable[..., Vector] = importlib.import_module(
+            "numpy._core._multiarray_umath").c_einsum
+        a = np.arange(6.0).reshape(2, 3)
+        if np.array_equal(c_einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", a, a)):
+            return c_einsum
+    except (ImportError, AttributeError):  # pragma: no cover - another numpy
+        pass
+    return np.einsum  # pragma: no cover - another numpy
+
+
+_einsum = _pick_einsum()
 
 
 def _rot_x(a: float) -> Matrix:
@@ -84,11 +104,11 @@ def _point_forces(normals: Matrix, pen: Matrix, vel: Matrix, *, k: float, c: flo
     widens to v_s' = max(v_s, μ·f_n·h/m) with m a lower bound of the object's effective mass
     at a contact point (``h_over_m`` = h/m): stable for any step, exact Coulomb when sliding.
     """
-    vn = np.einsum("ij,ij->i", vel, normals)
+    vn = _einsum("ij,ij->i", vel, normals)
     fn = np.maximum(k * pen - c * vn, 0.0)
     vt = vel - vn[:, None] * normals
     v_reg = np.maximum(v_s, mu * fn * h_over_m)
-    speed = np.sqrt(np.einsum("ij,ij->i", vt, vt) + v_reg * v_reg)
+    speed = np.sqrt(_einsum("ij,ij->i", vt, vt) + v_reg * v_reg)
     out: Matrix = fn[:, None] * normals - (mu * fn / speed)[:, None] * vt
     return out
 
@@ -129,15 +149,38 @@ class Corner:
         self._rot = rot_z(cfg.yaw + offset[3]) @ _rot_y(pitch) @ _rot_x(roll)
         self._rows = tuple(tuple(float(x) for x in col) for col in self._rot.T)
         self._origin0 = np.array(cfg.position) + np.array(offset[:3])
+        self._floor_n, self._wall_n = self._rot[:, 2].copy(), -self._rot[:, 1]
         self._shift = np.zeros(2)
         self._vel = np.zeros(2)
         self._push = np.zeros(3)
-        self.report = ContactReport(self.name)
+        self._moved()
+        #: the last evaluation (force, moment, points, penetration); its report is made when
+        #: it is read (once per control cycle), not every substep
+        self._last: tuple[Vector, Vector, int, float] | None = None
+        self._report: ContactReport | None = ContactReport(self.name)
+
+    def _moved(self) -> None:
+        """The block's shift changed: the edge point and the displacement, made once."""
+        self._origin = self._origin0 + np.array([self._shift[0], self._shift[1], 0.0])
+        self._disp = np.array([self._shift[0], self._shift[1], 0.0])
+        self._report = None
+
+    @property
+    def report(self) -> ContactReport:
+        """The last contact evaluation (see :class:`ContactReport`)."""
+        if self._report is None:
+            if self._last is None:
+                self._report = ContactReport(self.name, displacement=self._disp.copy())
+            else:
+                force, moment, points, pen = self._last
+                self._report = ContactReport(self.name, force, moment, points, pen,
+                                             self._disp.copy())
+        return self._report
 
     @property
     def origin(self) -> Vector:
         """The corner edge point now, {S}, m."""
-        out: Vector = self._origin0 + np.array([self._shift[0], self._shift[1], 0.0])
+        out: Vector = self._origin.copy()
         return out
 
     @property
@@ -170,40 +213,56 @@ class Corner:
 
     def wrench(self, rot: Matrix, center: Vector, v_o: Vector, w: Vector
                ) -> tuple[Vector, Vector]:
-        """Wrench on the object at pose (``rot``, ``center``) moving with (``v_o``, ``w``)."""
+        """Wrench on the object at pose (``rot``, ``center``) moving with (``v_o``, ``w``).
+
+        Which sample points touch is decided on plain floats (comparisons are exact: the same
+        points as the array masks), and the penetrations are the same one subtraction or
+        addition per point; the rest is the array arithmetic of the plain form, in its order.
+        """
         cfg, r = self.cfg, self._r
         pts = center + self._pipe @ rot.T
-        local = (pts - self.origin) @ self._rot
-        inside = np.abs(local[:, 0]) <= cfg.half_width
-        floor = inside & (local[:, 1] <= r) & (local[:, 1] >= -cfg.depth) \
-            & (local[:, 2] < r) & (local[:, 2] > -r)
-        wall = inside & (local[:, 2] <= cfg.height) & (local[:, 2] >= -r) \
-            & (local[:, 1] > -r) & (local[:, 1] < r)
-        n_f, n_w = int(floor.sum()), int(wall.sum())
-        if n_f + n_w == 0:
+        local = (pts - self._origin) @ self._rot
+        hw, depth, height, neg_r = cfg.half_width, -cfg.depth, cfg.height, -r
+        floor: list[int] = []
+        wall: list[int] = []
+        pen_f: list[float] = []
+        pen_w: list[float] = []
+        for i, (lx, ly, lz) in enumerate(local.tolist()):
+            if abs(lx) <= hw:
+                if ly <= r and ly >= depth and lz < r and lz > neg_r:
+                    floor.append(i)
+                    pen_f.append(r - lz)
+                if lz <= height and lz >= neg_r and ly > neg_r and ly < r:
+                    wall.append(i)
+                    pen_w.append(r + ly)
+        n_f = len(floor)
+        n = n_f + len(wall)
+        if n == 0:
             return self._no_contact()
-        normals = np.empty((n_f + n_w, 3))
-        normals[:n_f], normals[n_f:] = self._rot[:, 2], -self._rot[:, 1]
-        pen = np.concatenate([r - local[floor, 2], r + local[wall, 1]])
-        cpts = np.concatenate([pts[floor], pts[wall]]) - r * normals
+        normals = np.empty((n, 3))
+        normals[:n_f], normals[n_f:] = self._floor_n, self._wall_n
+        pens = pen_f + pen_w
+        pen = np.array(pens)
+        cpts = pts.take(floor + wall, axis=0) - r * normals
         arm = cpts - center
         vel = v_o + _cross(w, arm)
         f = _point_forces(normals, pen, vel, k=cfg.stiffness, c=cfg.damping, mu=cfg.friction,
                           v_s=cfg.slip_velocity, h_over_m=self._h_over_m)
         force, moment = f.sum(axis=0), _cross(arm, f).sum(axis=0)
         self._push = -force
-        self.report = ContactReport(self.name, force, moment, n_f + n_w, float(pen.max()),
-                                    self._displacement())
+        self._last = (force, moment, n, max(pens))
+        self._report = None
         return force, moment
 
     def _displacement(self) -> Vector:
-        return np.array([self._shift[0], self._shift[1], 0.0])
+        return self._disp.copy()
 
     def clear(self) -> None:
         """No contact this substep."""
-        if self.report.points:
+        if self._last is not None:
             self._push = np.zeros(3)
-            self.report = ContactReport(self.name, displacement=self._displacement())
+            self._last = None
+            self._report = None
 
     def _no_contact(self) -> tuple[Vector, Vector]:
         self.clear()
@@ -236,7 +295,7 @@ class Corner:
             new_vel = np.zeros(2)
         self._vel = new_vel
         self._shift = self._shift + h * new_vel
-        self.report = dataclasses.replace(self.report, displacement=self._displacement())
+        self._moved()
 
 
 class Bar:
