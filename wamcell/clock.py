@@ -32,6 +32,7 @@ import selectors
 import sys
 import time
 from collections.abc import Coroutine, Mapping
+from threading import get_ident
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
 T = TypeVar("T")
@@ -163,11 +164,43 @@ class RealClock:
         await asyncio.sleep(0)
 
 
+class LoopTime:
+    """``asyncio.get_running_loop().time()`` as a callable, with the loop looked up once.
+
+    The lookup costs ~0.5 µs and the sim reads the time on every frame and substep. A cached
+    loop is still this thread's running loop exactly while its ``_thread_id`` is this
+    thread's (asyncio sets it for the run and clears it after, and runs one loop per thread
+    at a time), so the answer is the same number; another loop, or none running (the
+    ``RuntimeError``), goes back to the lookup. Loops without ``_thread_id`` are not cached.
+    """
+
+    __slots__ = ("_loop",)
+
+    def __init__(self) -> None:
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def __call__(self) -> float:
+        loop = self._loop
+        if loop is None or loop._thread_id != get_ident():  # type: ignore[attr-defined]
+            loop = asyncio.get_running_loop()
+            self._loop = loop if isinstance(loop, asyncio.BaseEventLoop) else None
+        return loop.time()
+
+
 class SimClock:
     """Simulated time: the running loop's virtual time (needs a :class:`SimEventLoop`)."""
 
+    def __init__(self) -> None:
+        self._loop: asyncio.AbstractEventLoop | None = None
+
     def now(self) -> float:
-        return asyncio.get_running_loop().time()
+        """``asyncio.get_running_loop().time()``, s (the loop looked up once: see
+        :class:`LoopTime`, the same code inline, a call less per read)."""
+        loop = self._loop
+        if loop is None or loop._thread_id != get_ident():  # type: ignore[attr-defined]
+            loop = asyncio.get_running_loop()
+            self._loop = loop if isinstance(loop, asyncio.BaseEventLoop) else None
+        return loop.time()
 
     async def sleep_until(self, t: float) -> None:
         loop = asyncio.get_running_loop()

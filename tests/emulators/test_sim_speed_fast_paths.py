@@ -6,18 +6,25 @@
 * the ring's pose codec on plain floats against its numpy form;
 * the contact bodies' cross product against ``np.cross`` (values, memory order, and the sum a
   wrench takes over it), and the truth record's norm against ``np.linalg.norm``;
+* the corner's wrench (touching points found on plain floats, reports made when read) and the
+  point forces (einsum without its wrapper) against their plain forms, reports included;
 * the Galil interpreter's memoised parse: errors still raise each time.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from controller import fastmath
 from daemons.arm.ring import _flat, _matrix_to_pose_array, matrix_to_pose, pose_to_matrix
 from emulators.cell import _norm
-from emulators.plant.contact import _cross
+from emulators.plant.config import CornerConfig
+from emulators.plant.contact import ContactReport, Corner, _cross, _point_forces
+from emulators.plant.geometry import axis_points
 from emulators.plant.truth import grasp_matrix, pinv
 from wamcell.protocols.galil.tables import CommandError
 
@@ -98,3 +105,205 @@ def test_truth_norm_is_numpys() -> None:
         x = rng.normal(size=3) * 10.0 ** rng.uniform(-100, 100)
         assert _norm(x) == float(np.linalg.norm(x))
     assert _norm(np.zeros(3)) == 0.0
+
+
+# --- the corner's wrench: the plain form it replaces, kept here to hold it bit for bit ----------
+
+def _plain_point_forces(normals: np.ndarray, pen: np.ndarray, vel: np.ndarray, *, k: float,
+                        c: float, mu: float, v_s: float, h_over_m: float) -> np.ndarray:
+    vn = np.einsum("ij,ij->i", vel, normals)
+    fn = np.maximum(k * pen - c * vn, 0.0)
+    vt = vel - vn[:, None] * normals
+    v_reg = np.maximum(v_s, mu * fn * h_over_m)
+    speed = np.sqrt(np.einsum("ij,ij->i", vt, vt) + v_reg * v_reg)
+    out: np.ndarray = fn[:, None] * normals - (mu * fn / speed)[:, None] * vt
+    return out
+
+
+class _PlainCorner(Corner):
+    """The corner with the array masks, ``np.cross``, a report made every substep and the
+    edge point recomputed on every call: the form before the fast path."""
+
+    @property
+    def report(self) -> ContactReport:
+        return self._plain_report
+
+    @report.setter
+    def report(self, value: ContactReport) -> None:
+        self._plain_report = value
+
+    @property
+    def origin(self) -> np.ndarray:
+        out: np.ndarray = self._origin0 + np.array([self._shift[0], self._shift[1], 0.0])
+        return out
+
+    def wrench(self, rot: np.ndarray, center: np.ndarray, v_o: np.ndarray, w: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        cfg, r = self.cfg, self._r
+        pts = center + self._pipe @ rot.T
+        local = (pts - self.origin) @ self._rot
+        inside = np.abs(local[:, 0]) <= cfg.half_width
+        floor = inside & (local[:, 1] <= r) & (local[:, 1] >= -cfg.depth) \
+            & (local[:, 2] < r) & (local[:, 2] > -r)
+        wall = inside & (local[:, 2] <= cfg.height) & (local[:, 2] >= -r) \
+            & (local[:, 1] > -r) & (local[:, 1] < r)
+        n_f, n_w = int(floor.sum()), int(wall.sum())
+        if n_f + n_w == 0:
+            self.clear()
+            return np.zeros(3), np.zeros(3)
+        normals = np.empty((n_f + n_w, 3))
+        normals[:n_f], normals[n_f:] = self._rot[:, 2], -self._rot[:, 1]
+        pen = np.concatenate([r - local[floor, 2], r + local[wall, 1]])
+        cpts = np.concatenate([pts[floor], pts[wall]]) - r * normals
+        arm = cpts - center
+        vel = v_o + np.cross(w, arm)
+        f = _plain_point_forces(normals, pen, vel, k=cfg.stiffness, c=cfg.damping,
+                                mu=cfg.friction, v_s=cfg.slip_velocity, h_over_m=self._h_over_m)
+        force, moment = f.sum(axis=0), np.cross(arm, f).sum(axis=0)
+        self._push = -force
+        self.report = ContactReport(self.name, force, moment, n_f + n_w, float(pen.max()),
+                                    np.array([self._shift[0], self._shift[1], 0.0]))
+        return force, moment
+
+    def clear(self) -> None:
+        if self.report.points:
+            self._push = np.zeros(3)
+            self.report = ContactReport(self.name, displacement=np.array(
+                [self._shift[0], self._shift[1], 0.0]))
+
+    def advance(self, h: float) -> None:
+        shift = self._shift
+        super().advance(h)
+        if self._shift is not shift:
+            self.report = dataclasses.replace(self.report, displacement=np.array(
+                [self._shift[0], self._shift[1], 0.0]))
+
+
+def _same_report(a: ContactReport, b: ContactReport) -> bool:
+    return (a.name == b.name and _same(a.force, b.force) and _same(a.moment, b.moment)
+            and a.points == b.points and a.penetration == b.penetration
+            and _same(a.displacement, b.displacement))
+
+
+@pytest.mark.parametrize("kw", [{}, {"tilt_offset": (0.02, -0.03), "yaw": 0.3},
+                                {"breakaway": 5.0, "sliding": 3.0}, {"movable": False}])
+def test_corner_wrench_and_reports_are_the_plain_forms(kw: dict[str, object]) -> None:
+    r = 0.0637 / 2
+    cfg = CornerConfig(position=(0.0, 0.8 + r, -r), **kw)  # type: ignore[arg-type]
+    pipe = axis_points("x", 1.2, 0.0, 5)
+    args = (cfg, (0.002, -0.001, 0.001, 0.01), pipe, r, 9.81)
+    fast, plain = Corner(*args, h_over_m=0.002), _PlainCorner(*args, h_over_m=0.002)
+    rng = np.random.default_rng(16)
+    touched = moved = 0
+    for step in range(3000):
+        # a pipe wandering about the corner: in and out of the floor, the wall and both
+        rpy = rng.normal(scale=0.05, size=3)
+        rot = pin.rpy.rpyToMatrix(*rpy)
+        center = np.array([0.1, 0.8, 0.0]) + rng.normal(scale=0.02, size=3)
+        if step % 97 == 0:
+            center[rng.integers(0, 3)] = 0.0  # exact zeros on the way
+        v, w = rng.normal(scale=0.3, size=3), rng.normal(scale=0.5, size=3)
+        got, want = fast.wrench(rot, center, v, w), plain.wrench(rot, center, v, w)
+        assert _same(got[0], want[0]) and _same(got[1], want[1])
+        assert _same_report(fast.report, plain.report)
+        touched += plain.report.points > 0
+        for body in (fast, plain):
+            body.advance(0.0005)
+        moved += bool(plain.report.displacement.any())
+        assert _same_report(fast.report, plain.report)
+        assert _same(fast.origin, plain.origin) and _same(fast._push, plain._push)
+        if step % 5 == 0:
+            fast.clear()
+            plain.clear()
+            assert _same_report(fast.report, plain.report)
+    assert touched > 100
+    assert moved > 0 or not cfg.movable
+
+
+def test_contact_point_forces_are_the_plain_form() -> None:
+    rng = np.random.default_rng(17)
+    for _ in range(2000):
+        n = int(rng.integers(1, 11))
+        normals, vel = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+        pen = rng.uniform(0.0, 0.01, size=n)
+        kw = {"k": 2e4, "c": 100.0, "mu": 0.3, "v_s": 0.01, "h_over_m": float(rng.uniform(0, 0.01))}
+        assert _same(_point_forces(normals, pen, vel, **kw),
+                     _plain_point_forces(normals, pen, vel, **kw))
+
+
+def test_the_telemetrys_axis_conditioning_is_conditionings_axis() -> None:
+    from controller.manipulability import axis_conditioning, conditioning
+    from controller.model import wam7
+
+    rng = np.random.default_rng(18)
+    wam = wam7()
+    cases = [wam.jacobian(rng.uniform(-2.0, 2.0, size=7)) for _ in range(300)]
+    cases += [rng.normal(size=(6, 7)) for _ in range(300)]
+    cases += [wam.jacobian(np.zeros(7)), np.zeros((6, 7))]  # singular: a σ of 0 (or below)
+    low = rng.normal(size=(6, 7))
+    low[5] = low[4]
+    cases.append(low)
+    for j in cases:
+        got, want = axis_conditioning(j), conditioning(j).axis
+        assert _same(got, want) and got.flags.owndata
+
+
+def test_the_sim_clock_reads_the_running_loops_time_across_loops_and_threads() -> None:
+    import asyncio
+    import threading
+
+    from wamcell.clock import LoopTime, SimClock, run_sim
+
+    clock, lt = SimClock(), LoopTime()
+    with pytest.raises(RuntimeError):  # no loop running: as get_running_loop
+        clock.now()
+    with pytest.raises(RuntimeError):
+        lt()
+
+    async def main(t: float) -> list[tuple[float, float, float]]:
+        out = []
+        for _ in range(3):
+            await asyncio.sleep(t)
+            want = asyncio.get_running_loop().time()
+            out.append((clock.now(), lt(), want))
+        return out
+
+    for start in (0.0, 5.0):  # a second loop after the first: the cache follows it
+        for got, got_lt, want in run_sim(main(0.25), start=start):
+            assert got == want and got_lt == want
+    with pytest.raises(RuntimeError):  # the loop is gone: no stale time
+        clock.now()
+
+    seen: list[tuple[float, float, float]] = []
+
+    def other_thread() -> None:  # another thread's (real-time) loop
+        async def one() -> None:
+            seen.append((clock.now(), lt(), asyncio.get_running_loop().time()))
+        asyncio.run(one())
+
+    async def beside() -> float:
+        t = threading.Thread(target=other_thread)
+        t.start()
+        t.join()
+        return clock.now()
+
+    assert run_sim(beside(), start=100.0) == 100.0
+    a, b, c = seen[0]
+    assert a <= b <= c < a + 1.0  # that thread's monotonic clock, read in order (not 100 s)
+
+
+def test_a_restamped_frame_is_the_constructed_one() -> None:
+    from wamcell.links.memory import _restamp
+    from wamcell.protocols.frame import CanFrame
+
+    class Tagged(CanFrame):
+        pass
+
+    for frame in (CanFrame(0x401, b"\x01\x02", 3.0), CanFrame(0, b""), CanFrame(0x7FF, bytes(8))):
+        got, want = _restamp(frame, 12.5), CanFrame(frame.can_id, frame.data, 12.5)
+        assert type(got) is CanFrame and repr(got) == repr(want) and got == want
+        assert got.timestamp == 12.5 and hash(got) == hash(want)
+        with pytest.raises(AttributeError):
+            got.timestamp = 1.0  # type: ignore[misc]
+    tagged = _restamp(Tagged(1, b"\x00"), 2.0)
+    assert type(tagged) is CanFrame and tagged.timestamp == 2.0  # as CanFrame(...) made it

@@ -23,6 +23,7 @@ from __future__ import annotations
 import asyncio
 from collections.abc import AsyncIterator, Callable, Sequence
 
+from wamcell.clock import LoopTime
 from wamcell.errors import LinkClosed, LinkTimeout
 from wamcell.links.inbox import FrameInbox
 from wamcell.protocols.frame import CanFrame
@@ -33,6 +34,23 @@ Tap = Callable[[CanFrame, str], None]
 #: duplicates, a changed frame corrupts (STYLE 7). Reordering and delay belong to the device
 #: or to a task that holds frames back; the bus keeps its one order.
 Fault = Callable[[CanFrame, str], Sequence[CanFrame]]
+
+
+_new_frame = object.__new__
+_set = object.__setattr__
+
+
+def _restamp(frame: CanFrame, t: float) -> CanFrame:
+    """``CanFrame(frame.can_id, frame.data, t)`` without re-running its checks: ``frame``
+    already passed them (a CanFrame's fields are frozen), and ``t`` is the clock's float.
+    A subclass goes through its own constructor."""
+    if type(frame) is not CanFrame:
+        return CanFrame(frame.can_id, frame.data, t)
+    out: CanFrame = _new_frame(CanFrame)
+    _set(out, "can_id", frame.can_id)
+    _set(out, "data", frame.data)
+    _set(out, "timestamp", t)
+    return out
 
 
 def frame_bits(frame: CanFrame, *, stuffing: bool = False) -> int:
@@ -64,6 +82,8 @@ class MemoryBus:
         self.bit_rate = bit_rate
         self.stuffing = stuffing
         self._clock = clock
+        #: the time source, s: ``clock``, or the running loop's time (see LoopTime)
+        self._now: Callable[[], float] = clock if clock is not None else LoopTime()
         self.fault = fault
         self._nodes: list[MemoryCanLink] = []
         self._taps: list[Tap] = []
@@ -100,7 +120,7 @@ class MemoryBus:
             await link.aclose()
 
     def now(self) -> float:
-        return self._clock() if self._clock is not None else asyncio.get_running_loop().time()
+        return self._now()
 
     # -- transmission
     async def _send(self, link: MemoryCanLink, frame: CanFrame) -> None:
@@ -138,9 +158,9 @@ class MemoryBus:
     def _deliver(self, sender: MemoryCanLink, frame: CanFrame) -> None:
         self.frames_sent += 1
         frames = [frame] if self.fault is None else self.fault(frame, sender.name)
-        now = self.now()
+        now = self._now()
         for sent in frames:
-            stamped = CanFrame(sent.can_id, sent.data, now)
+            stamped = _restamp(sent, now)
             for node in self._nodes:
                 if node is not sender:
                     node.inbox.push(stamped)
