@@ -134,9 +134,13 @@ class ImpedanceLaw:
     def compute(self, inp: LawInput) -> LawOutput:
         arm = self.coop if inp.cooperative else self.solo
         target = inp.target if inp.cooperative else self._tool_target(inp.target)
-        state = self._state(inp.q, inp.qd)
-        if inp.cooperative:
-            state = dataclasses.replace(state, rail_ref=self._rail_ref(state.rail, float(target.pose[0, 3])))
+        if inp.cooperative:  # the state with its rail reference, built once (no replace)
+            q, qd = inp.q, inp.qd
+            rail = float(q[0])
+            state = ArmState(q[1:], qd[1:], rail, float(qd[0]),
+                             self._rail_ref(rail, float(target.pose[0, 3])))
+        else:
+            state = self._state(inp.q, inp.qd)
         peer = None
         if inp.cooperative and self.scenario.control.consensus and inp.peer is not None:
             peer = ObjectEstimate(inp.peer[0], inp.peer[1])
