@@ -93,8 +93,21 @@ def _rot_y(a: float) -> Matrix:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def _point_forces(normals: Matrix, pen: Matrix, vel: Matrix, *, k: float, c: float,
-                  mu: float, v_s: float, h_over_m: float) -> Matrix:
+def _scalar(x: float) -> Vector:
+    """``x`` as a read-only 0-d float64 array: an array operand of the same value and dtype
+    as the Python float (the same products), which numpy combines with an array faster."""
+    out: Vector = np.array(x, dtype=np.float64)
+    out.flags.writeable = False
+    return out
+
+
+_ZERO = _scalar(0.0)
+
+Scalar = float | Vector  # a float or a 0-d float64 array (see _scalar)
+
+
+def _point_forces(normals: Matrix, pen: Matrix, vel: Matrix, *, k: Scalar, c: Scalar,
+                  mu: Scalar, v_s: Scalar, h_over_m: Scalar) -> Matrix:
     """Penalty + friction forces on the object at contact points, (n, 3).
 
     ``normals`` point out of the body into free space (the push direction on the object),
@@ -105,11 +118,12 @@ def _point_forces(normals: Matrix, pen: Matrix, vel: Matrix, *, k: float, c: flo
     at a contact point (``h_over_m`` = h/m): stable for any step, exact Coulomb when sliding.
     """
     vn = _einsum("ij,ij->i", vel, normals)
-    fn = np.maximum(k * pen - c * vn, 0.0)
+    fn = np.maximum(k * pen - c * vn, _ZERO)
     vt = vel - vn[:, None] * normals
-    v_reg = np.maximum(v_s, mu * fn * h_over_m)
+    mu_fn = mu * fn  # once, for both of its uses
+    v_reg = np.maximum(v_s, mu_fn * h_over_m)
     speed = np.sqrt(_einsum("ij,ij->i", vt, vt) + v_reg * v_reg)
-    out: Matrix = fn[:, None] * normals - (mu * fn / speed)[:, None] * vt
+    out: Matrix = fn[:, None] * normals - (mu_fn / speed)[:, None] * vt
     return out
 
 
@@ -144,6 +158,11 @@ class Corner:
         self.cfg = cfg
         self._h_over_m = h_over_m
         self._pipe, self._ends, self._r = pipe, pipe[[0, -1]], radius
+        #: the contact's constants as 0-d arrays (see _scalar): r, k, c, μ, v_s, h/m
+        self._r0 = _scalar(radius)
+        self._consts = {name: _scalar(x) for name, x in (
+            ("k", cfg.stiffness), ("c", cfg.damping), ("mu", cfg.friction),
+            ("v_s", cfg.slip_velocity), ("h_over_m", h_over_m))}
         self._g = gravity
         roll, pitch = cfg.tilt_offset
         self._rot = rot_z(cfg.yaw + offset[3]) @ _rot_y(pitch) @ _rot_x(roll)
@@ -243,11 +262,10 @@ class Corner:
         normals[:n_f], normals[n_f:] = self._floor_n, self._wall_n
         pens = pen_f + pen_w
         pen = np.array(pens)
-        cpts = pts.take(floor + wall, axis=0) - r * normals
+        cpts = pts.take(floor + wall, axis=0) - self._r0 * normals
         arm = cpts - center
         vel = v_o + _cross(w, arm)
-        f = _point_forces(normals, pen, vel, k=cfg.stiffness, c=cfg.damping, mu=cfg.friction,
-                          v_s=cfg.slip_velocity, h_over_m=self._h_over_m)
+        f = _point_forces(normals, pen, vel, **self._consts)
         force, moment = f.sum(axis=0), _cross(arm, f).sum(axis=0)
         self._push = -force
         self._last = (force, moment, n, max(pens))

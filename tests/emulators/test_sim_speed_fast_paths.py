@@ -23,7 +23,7 @@ from controller import fastmath
 from daemons.arm.ring import _flat, _matrix_to_pose_array, matrix_to_pose, pose_to_matrix
 from emulators.cell import _norm
 from emulators.plant.config import CornerConfig
-from emulators.plant.contact import ContactReport, Corner, _cross, _point_forces
+from emulators.plant.contact import ContactReport, Corner, _cross, _point_forces, _scalar
 from emulators.plant.geometry import axis_points
 from emulators.plant.truth import grasp_matrix, pinv
 from wamcell.protocols.galil.tables import CommandError
@@ -227,8 +227,10 @@ def test_contact_point_forces_are_the_plain_form() -> None:
         normals, vel = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
         pen = rng.uniform(0.0, 0.01, size=n)
         kw = {"k": 2e4, "c": 100.0, "mu": 0.3, "v_s": 0.01, "h_over_m": float(rng.uniform(0, 0.01))}
-        assert _same(_point_forces(normals, pen, vel, **kw),
-                     _plain_point_forces(normals, pen, vel, **kw))
+        want = _plain_point_forces(normals, pen, vel, **kw)
+        assert _same(_point_forces(normals, pen, vel, **kw), want)
+        as_arrays = {name: _scalar(x) for name, x in kw.items()}  # the corner's constants
+        assert _same(_point_forces(normals, pen, vel, **as_arrays), want)
 
 
 def test_the_telemetrys_axis_conditioning_is_conditionings_axis() -> None:
