@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import importlib.util
 import os
 import sys
 import timeit
@@ -32,12 +31,11 @@ def best_us(fn: Callable[[], object], n: int) -> float:
 
 
 def _plain_corner_class() -> type:
-    path = ROOT / "tests" / "emulators" / "test_sim_speed_fast_paths.py"
-    spec = importlib.util.spec_from_file_location("_fast_path_tests", path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod._PlainCorner  # type: ignore[no-any-return]
+    """The plain corner the fast-path test keeps (tests/emulators is not a package)."""
+    sys.path.insert(0, str(ROOT / "tests" / "emulators"))
+    from test_sim_speed_fast_paths import _PlainCorner  # type: ignore[import-not-found]
+
+    return _PlainCorner  # type: ignore[no-any-return]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -68,10 +68,11 @@ def _pick_einsum() -> Callable[..., Vector]:
     """``np.einsum`` without its Python wrapper: with ``optimize`` off (its default) the
     wrapper only hands the operands to this C function, so the numbers are the same."""
     try:
-        import importlib
+        from numpy._core._multiarray_umath import (  # type: ignore[import-not-found]
+            c_einsum as fast,
+        )
 
-        c_einsum: Callable[..., Vector] = importlib.import_module(
-            "numpy._core._multiarray_umath").c_einsum
+        c_einsum: Callable[..., Vector] = fast
         a = np.arange(6.0).reshape(2, 3)
         if np.array_equal(c_einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", a, a)):
             return c_einsum
