@@ -273,9 +273,6 @@ class Corner:
         self._report = None
         return force, moment
 
-    def _displacement(self) -> Vector:
-        return self._disp.copy()
-
     def clear(self) -> None:
         """No contact this substep."""
         if self._last is not None:
