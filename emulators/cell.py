@@ -352,13 +352,9 @@ class SimCell:
             resting.discard(side)
         if resting:
             p = self.plant
-            q, v = p.q, p.v
             for i, side in enumerate(SIDES):
-                if side in resting:
-                    layout = p.cell.arms[i]
-                    q[layout.q_slice] = self.config_q0(i)
-                    v[layout.v_slice] = 0.0
-            p.set_state(q, v)
+                if side in resting:  # in place: the state set_state would make, without two copies
+                    p.hold_arm(i, self.config_q0(i))
         return bool(resting)
 
     async def _rest_until_active(self) -> None:

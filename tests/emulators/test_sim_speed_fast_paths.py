@@ -309,3 +309,36 @@ def test_a_restamped_frame_is_the_constructed_one() -> None:
             got.timestamp = 1.0  # type: ignore[misc]
     tagged = _restamp(Tagged(1, b"\x00"), 2.0)
     assert type(tagged) is CanFrame and tagged.timestamp == 2.0  # as CanFrame(...) made it
+
+
+def test_hold_resting_in_place_is_the_state_set_state_made() -> None:
+    """The real-time cell's per-substep rest (``SimCell.hold_resting``) writes the resting arms'
+    posture into the plant in place; it leaves exactly the state the plain form made (copy the
+    state, put each resting arm at its start posture and at rest, ``set_state``)."""
+    from pathlib import Path
+
+    from emulators.cell import SIDES, CellOptions, SimCell
+    from wamcell.clock import SimClock, run_sim
+
+    scenario = Path(__file__).parents[2] / "scenarios" / "insertion.toml"
+
+    async def main() -> None:
+        cell = SimCell(scenario, SimClock(), CellOptions(rest_task=False), devices="emulated")
+        await cell.start()
+        p = cell.plant
+        rng = np.random.default_rng(7)
+        q, v = p.q, p.v
+        q[:16] += rng.normal(0.0, 0.1, 16)
+        v[:] = rng.normal(0.0, 0.5, v.size)
+        p.set_state(q, v)
+        want_q, want_v = p.q, p.v  # the plain form
+        for i, _ in enumerate(SIDES):
+            layout = p.cell.arms[i]
+            want_q[layout.q_slice] = cell.config_q0(i)
+            want_v[layout.v_slice] = 0.0
+        assert cell.hold_resting()
+        assert np.array_equal(p.q, want_q) and np.array_equal(p.v, want_v)
+        assert not np.array_equal(want_q, q)  # the test moved the arms: the hold had work to do
+        await cell.stop()
+
+    run_sim(main())
