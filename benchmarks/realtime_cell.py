@@ -353,8 +353,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--period", type=float, default=0.0, help="control period, s (default: the scenario's)")
     ap.add_argument("--rt-priority", type=int, default=-1,
                     help="SCHED_FIFO priority (-1: 10 where permitted)")
-    ap.add_argument("--cpus", default="",
-                    help="placement, e.g. 'cell=1 left=0 right=0' or 'auto' (default: none)")
+    ap.add_argument("--cpus", default="auto",
+                    help="placement, e.g. 'cell=1 left=0 right=0', 'auto' (the default, as "
+                         "wamcell run --realtime) or 'none'")
     ap.add_argument("--peer-timeout", type=float, default=0.0, metavar="S",
                     help="the scenario's peer timeout for this run, s (default: its own)")
     ap.add_argument("--no-sim", action="store_true", help="skip the --sim reference run")

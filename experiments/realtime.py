@@ -76,12 +76,17 @@ class Options:
     #: the kernel's RT throttling still leaves 5 % of each core to everyone else); 0: not;
     #: -1 (the default): :data:`AUTO_RT_PRIORITY` where this user may, else not
     rt_priority: int = -1
-    #: CPU placement, ``"cell=1 left=0 right=0"`` (a list like ``0,1`` each); ``"auto"``: on a
-    #: host with 2+ CPUs the cell alone on the last one, both daemons on the others
-    #: (:func:`placement`); ``""`` (the default): none -- with the daemons one FIFO priority
-    #: above the cell (:func:`cell_priority`) that measured better on the shared 2-core host
-    #: (puck reply p50 1.0-1.1 ms unpinned against 1.2-1.8 ms pinned, benchmarks/realtime_cell.py)
-    cpus: str = ""
+    #: CPU placement, ``"cell=1 left=0 right=0"`` (a list like ``0,1`` each); ``"auto"`` (the
+    #: default): on a host with 2+ CPUs the cell alone on the last one, both daemons on the
+    #: others (:func:`placement`); ``""`` or ``"none"``: no placement. Measured on the quiet
+    #: 2-core host (benchmarks/realtime_cell.py --no-sim, 8 runs each, SCHED_FIFO with the
+    #: daemons one priority above the cell): unplaced, the cell starved once both arms were
+    #: active (plant 16-82 ms behind wall time at worst) and the arms tripped 0.1-0.6 s after
+    #: Shift-Activate; placed, the plant stayed within 12-21 ms, the cell's loop-lag p99 was
+    #: 0.54-1.14 ms and the arms lasted 1.1-6.0 s (one run reached the cooperative motion), at
+    #: the same puck reply p50 (1.1-1.7 ms either way). (An earlier measurement on a host
+    #: loaded by other work had favoured no placement.)
+    cpus: str = "auto"
     plots: bool = True
     extra: tuple[str, ...] = ()    #: more ``--set`` overrides for both daemons
     #: the ring's credentials folder (``wamcell-ring-keys DIR``: its ``ring.users``, mode 0600);
@@ -129,7 +134,7 @@ def cell_priority(arms: int) -> int:
 def placement(spec: str, cpus: Sequence[int] | None = None) -> dict[str, str]:
     """``{"cell": "1", "left": "0", "right": "0"}`` from ``spec`` (see :attr:`Options.cpus`);
     ConfigError for a malformed one. ``cpus``: the CPUs to place on (default: this process's)."""
-    if not spec:
+    if not spec or spec == "none":
         return {}
     if spec == "auto":
         have = sorted(cpus if cpus is not None else os.sched_getaffinity(0)

@@ -204,9 +204,10 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     ap.add_argument("--rt-priority", type=int, default=-1, metavar="N",
                     help="--realtime only: the cell and both daemons under SCHED_FIFO at priority N "
                          "(0: not; default: 10 where permitted)")
-    ap.add_argument("--cpus", default="", metavar="PLACEMENT",
-                    help="--realtime only: CPU placement, e.g. 'cell=1 left=0 right=0', or 'auto' "
-                         "(the cell alone on the last CPU); default: none")
+    ap.add_argument("--cpus", default="auto", metavar="PLACEMENT",
+                    help="--realtime only: CPU placement, e.g. 'cell=1 left=0 right=0', 'auto' "
+                         "(the default: the cell alone on the last CPU, the daemons on the others) "
+                         "or 'none'")
     ap.add_argument("--ring-keys", default="", metavar="DIR",
                     help="--realtime only: the ring's credentials (wamcell-ring-keys DIR; its "
                          "ring.users must be mode 0600); default: fresh ones in the run's folder")

@@ -15,7 +15,7 @@ from daemons.arm.daemon import GcWatch
 from daemons.loop import Samples
 from emulators.cell import CellOptions, SimCell
 from emulators.cell_server import Pacer
-from experiments.realtime import placement
+from experiments.realtime import Options, placement
 from wamcell.clock import RealClock, SimClock, run_sim
 from wamcell.errors import ConfigError
 from wamcell.telemetry import CELL_TRUTH, TelemetryWriter, read
@@ -146,7 +146,10 @@ def test_samples_percentiles_and_gc_watch_counts() -> None:
 def test_cpu_placement() -> None:
     assert placement("auto", [0, 1]) == {"cell": "1", "left": "0", "right": "0"}
     assert placement("auto", [0]) == {}
-    assert placement("", [0, 1]) == {}
+    assert placement("", [0, 1]) == {} and placement("none", [0, 1]) == {}
+    # the default of wamcell run --realtime: the cell on its own CPU (measured better on the
+    # quiet 2-core host, Options.cpus)
+    assert Options().cpus == "auto"
     assert placement("cell=1 left=0 right=0,1") == {"cell": "1", "left": "0", "right": "0,1"}
     with pytest.raises(ConfigError):
         placement("cell=x")
