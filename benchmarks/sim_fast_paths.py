@@ -53,7 +53,6 @@ def main(argv: list[str] | None = None) -> int:
     from emulators.plant.contact import Corner
     from emulators.plant.geometry import axis_points
     from wamcell.clock import LoopTime, SimClock, run_sim
-    from wamcell.links.memory import _restamp
     from wamcell.protocols.frame import CanFrame
 
     a, b, c = os.getloadavg()
@@ -96,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
 
     frame = CanFrame(0x401, b"\x01\x02\x03\x04", 0.0)
     rows.append(("bus frame re-stamp", best_us(lambda: CanFrame(frame.can_id, frame.data, 1.0), n * 10),
-                 best_us(lambda: _restamp(frame, 1.0), n * 10)))
+                 best_us(lambda: frame.restamped(1.0), n * 10)))
 
     print(f"{'path':<44}{'plain µs':>10}{'fast µs':>10}{'ratio':>8}")
     for name, p, f in rows:

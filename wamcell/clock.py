@@ -191,16 +191,11 @@ class SimClock:
     """Simulated time: the running loop's virtual time (needs a :class:`SimEventLoop`)."""
 
     def __init__(self) -> None:
-        self._loop: asyncio.AbstractEventLoop | None = None
+        self._time = LoopTime()
 
     def now(self) -> float:
-        """``asyncio.get_running_loop().time()``, s (the loop looked up once: see
-        :class:`LoopTime`, the same code inline, a call less per read)."""
-        loop = self._loop
-        if loop is None or loop._thread_id != get_ident():  # type: ignore[attr-defined]
-            loop = asyncio.get_running_loop()
-            self._loop = loop if isinstance(loop, asyncio.BaseEventLoop) else None
-        return loop.time()
+        """``asyncio.get_running_loop().time()``, s (the loop looked up once: :class:`LoopTime`)."""
+        return self._time()
 
     async def sleep_until(self, t: float) -> None:
         loop = asyncio.get_running_loop()

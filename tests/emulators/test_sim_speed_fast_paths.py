@@ -295,19 +295,18 @@ def test_the_sim_clock_reads_the_running_loops_time_across_loops_and_threads() -
 
 
 def test_a_restamped_frame_is_the_constructed_one() -> None:
-    from wamcell.links.memory import _restamp
     from wamcell.protocols.frame import CanFrame
 
     class Tagged(CanFrame):
         pass
 
     for frame in (CanFrame(0x401, b"\x01\x02", 3.0), CanFrame(0, b""), CanFrame(0x7FF, bytes(8))):
-        got, want = _restamp(frame, 12.5), CanFrame(frame.can_id, frame.data, 12.5)
+        got, want = frame.restamped(12.5), CanFrame(frame.can_id, frame.data, 12.5)
         assert type(got) is CanFrame and repr(got) == repr(want) and got == want
         assert got.timestamp == 12.5 and hash(got) == hash(want)
         with pytest.raises(AttributeError):
             got.timestamp = 1.0  # type: ignore[misc]
-    tagged = _restamp(Tagged(1, b"\x00"), 2.0)
+    tagged = Tagged(1, b"\x00").restamped(2.0)
     assert type(tagged) is CanFrame and tagged.timestamp == 2.0  # as CanFrame(...) made it
 
 

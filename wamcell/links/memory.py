@@ -36,23 +36,6 @@ Tap = Callable[[CanFrame, str], None]
 Fault = Callable[[CanFrame, str], Sequence[CanFrame]]
 
 
-_new_frame = object.__new__
-_set = object.__setattr__
-
-
-def _restamp(frame: CanFrame, t: float) -> CanFrame:
-    """``CanFrame(frame.can_id, frame.data, t)`` without re-running its checks: ``frame``
-    already passed them (a CanFrame's fields are frozen), and ``t`` is the clock's float.
-    A subclass goes through its own constructor."""
-    if type(frame) is not CanFrame:
-        return CanFrame(frame.can_id, frame.data, t)
-    out: CanFrame = _new_frame(CanFrame)
-    _set(out, "can_id", frame.can_id)
-    _set(out, "data", frame.data)
-    _set(out, "timestamp", t)
-    return out
-
-
 def frame_bits(frame: CanFrame, *, stuffing: bool = False) -> int:
     """Bits a classic base-format data frame occupies on the wire, including the 3-bit
     interframe space: 47 fixed + 8 per data byte; with ``stuffing`` the worst-case stuff bits
@@ -160,7 +143,7 @@ class MemoryBus:
         frames = [frame] if self.fault is None else self.fault(frame, sender.name)
         now = self._now()
         for sent in frames:
-            stamped = _restamp(sent, now)
+            stamped = sent.restamped(now)
             for node in self._nodes:
                 if node is not sender:
                     node.inbox.push(stamped)

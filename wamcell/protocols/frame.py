@@ -45,6 +45,19 @@ class CanFrame:
     def __hash__(self) -> int:
         return hash((self.can_id, self.data))
 
+    def restamped(self, t: float) -> CanFrame:
+        """``CanFrame(self.can_id, self.data, t)`` -- the same frame with timestamp ``t`` (s),
+        e.g. as a bus delivers it -- without re-running the checks this frame already passed
+        (its fields are frozen). A subclass's frame goes through the constructor (a plain
+        CanFrame, as that call makes)."""
+        if type(self) is not CanFrame:
+            return CanFrame(self.can_id, self.data, t)
+        out: CanFrame = object.__new__(CanFrame)
+        object.__setattr__(out, "can_id", self.can_id)
+        object.__setattr__(out, "data", self.data)
+        object.__setattr__(out, "timestamp", t)
+        return out
+
     @property
     def dlc(self) -> int:
         return len(self.data)
