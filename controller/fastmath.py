@@ -5,7 +5,8 @@
 this numpy has it (checked once at import on a known system) and falls back to the public
 function otherwise. A singular system yields non-finite values (numpy warns "invalid value"),
 which :func:`solve` turns into :class:`~wamcell.errors.ControlError`. :func:`eigh` is
-``numpy.linalg.eigh`` the same way (the same LAPACK call on the same data: bit for bit).
+``numpy.linalg.eigh`` the same way (the same LAPACK call on the same data: bit for bit), and
+:func:`einsum` ``numpy.einsum`` without its Python wrapper (the same C function).
 """
 
 from __future__ import annotations
@@ -82,3 +83,24 @@ def eigh(a: Matrix) -> tuple[Vector, Matrix]:
             return w, v
     w, v = np.linalg.eigh(a)  # the public function: raises where LAPACK did not converge
     return np.asarray(w), np.asarray(v)
+
+
+def _pick_einsum() -> Callable[..., Vector]:
+    """``np.einsum`` without its Python wrapper: with ``optimize`` off (its default) the
+    wrapper only hands the operands to this C function, so the numbers are the same."""
+    try:
+        from numpy._core._multiarray_umath import (  # type: ignore[import-not-found]
+            c_einsum as fast,
+        )
+
+        c_einsum: Callable[..., Vector] = fast
+        a = np.arange(6.0).reshape(2, 3)
+        if np.array_equal(c_einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", a, a)):
+            return c_einsum
+    except (ImportError, AttributeError):  # pragma: no cover - another numpy
+        pass
+    return np.einsum  # pragma: no cover - another numpy
+
+
+#: ``numpy.einsum(subscripts, *operands)`` (no ``optimize``): the same numbers, ~1 µs less a call
+einsum: Callable[..., Vector] = _pick_einsum()

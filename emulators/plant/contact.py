@@ -18,12 +18,12 @@ while the object is away, which is most of the time; then :meth:`clear` records 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
+from controller import fastmath
 from emulators.plant.config import BarConfig, CornerConfig
 from emulators.plant.geometry import closest_points_segments, rot_z
 
@@ -64,24 +64,7 @@ def _cross(a: Vector, b: Vector) -> Vector:
     return out
 
 
-def _pick_einsum() -> Callable[..., Vector]:
-    """``np.einsum`` without its Python wrapper: with ``optimize`` off (its default) the
-    wrapper only hands the operands to this C function, so the numbers are the same."""
-    try:
-        from numpy._core._multiarray_umath import (  # type: ignore[import-not-found]
-            c_einsum as fast,
-        )
-
-        c_einsum: Callable[..., Vector] = fast
-        a = np.arange(6.0).reshape(2, 3)
-        if np.array_equal(c_einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", a, a)):
-            return c_einsum
-    except (ImportError, AttributeError):  # pragma: no cover - another numpy
-        pass
-    return np.einsum  # pragma: no cover - another numpy
-
-
-_einsum = _pick_einsum()
+_einsum = fastmath.einsum
 
 
 def _rot_x(a: float) -> Matrix:
