@@ -5,8 +5,9 @@
 this numpy has it (checked once at import on a known system) and falls back to the public
 function otherwise. A singular system yields non-finite values (numpy warns "invalid value"),
 which :func:`solve` turns into :class:`~wamcell.errors.ControlError`. :func:`eigh` is
-``numpy.linalg.eigh`` the same way (the same LAPACK call on the same data: bit for bit), and
-:func:`einsum` ``numpy.einsum`` without its Python wrapper (the same C function).
+``numpy.linalg.eigh`` the same way (the same LAPACK call on the same data: bit for bit), as is
+:func:`svd` ``numpy.linalg.svd(a, full_matrices=False)``, and :func:`einsum` ``numpy.einsum``
+without its Python wrapper (the same C function).
 """
 
 from __future__ import annotations
@@ -83,6 +84,35 @@ def eigh(a: Matrix) -> tuple[Vector, Matrix]:
             return w, v
     w, v = np.linalg.eigh(a)  # the public function: raises where LAPACK did not converge
     return np.asarray(w), np.asarray(v)
+
+
+def _pick_svd() -> Callable[[Matrix], tuple[Matrix, Vector, Matrix]] | None:
+    try:
+        from numpy.linalg import _umath_linalg
+
+        fast = _umath_linalg.svd_s  # what numpy.linalg.svd(a, full_matrices=False) calls
+        a = np.array([[4.0, 1.0, 0.5], [1.0, 3.0, 2.0]])
+        u, s, vt = fast(a, signature="d->ddd")
+        u0, s0, vt0 = np.linalg.svd(a, full_matrices=False)
+        if np.array_equal(u, u0) and np.array_equal(s, s0) and np.array_equal(vt, vt0):
+            return lambda m: fast(m, signature="d->ddd")
+    except (ImportError, AttributeError, TypeError, ValueError):  # pragma: no cover - other numpy
+        pass
+    return None  # pragma: no cover - other numpy
+
+
+_SVD = _pick_svd()
+
+
+def svd(a: Matrix) -> tuple[Matrix, Vector, Matrix]:
+    """``numpy.linalg.svd(a, full_matrices=False)`` of a real 2-D float64 matrix: (u, s, vt),
+    the same numbers. Where the SVD does not converge the gufunc gives non-finite values
+    (numpy warns "invalid value") where the public function raises LinAlgError: check
+    ``s`` (or call the public function) where that matters."""
+    if _SVD is not None:
+        return _SVD(a)
+    u, s, vt = np.linalg.svd(a, full_matrices=False)  # pragma: no cover - other numpy
+    return np.asarray(u), np.asarray(s), np.asarray(vt)  # pragma: no cover - other numpy
 
 
 def _pick_einsum() -> Callable[..., Vector]:

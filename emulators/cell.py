@@ -241,6 +241,8 @@ class SimCell:
                 config.right, rail=replace(config.right.rail, initial_position=self.options.parked_m)))
         self.config = config
         self.plant = Plant(cell_model(self.config), self.config)
+        r = self.config.object.radius
+        self._seat_offset = np.array([0.0, -r, r])  # the seat in the corner frame, m
         p = self.scenario.plant
         self.torque_delay = TorqueDelay.install(self.plant, p.torque_delay_s, p.torque_jitter_s,
                                                 p.torque_jitter_seed)
@@ -424,16 +426,16 @@ class SimCell:
         internal = 0.0
         if f_int.size >= 9:  # the larger of the two hands' internal (squeezing) forces
             internal = max(_norm(f_int[0:3]), _norm(f_int[6:9]))
-        disp = np.zeros(3)
+        disp, largest = np.zeros(3), 0.0  # the displacement of the body pushed the furthest
         for c in tr.contacts:
-            if _norm(c.displacement) > _norm(disp):
-                disp = np.asarray(c.displacement)
+            size = _norm(c.displacement)
+            if size > largest:
+                disp, largest = np.asarray(c.displacement), size
         seat = np.zeros(4)
         for body in self.plant.contact_bodies:
             if isinstance(body, Corner):  # the pipe's axis one outer radius off floor and wall
                 rot = body.rotation
-                r = self.config.object.radius
-                seat[:3] = body.origin + rot @ np.array([0.0, -r, r])
+                seat[:3] = body.origin + rot @ self._seat_offset
                 seat[3] = math.atan2(rot[1, 0], rot[0, 0])
         return {
             "t": self.clock.now(),

@@ -33,7 +33,7 @@ from emulators.plant.contact import Bar, Corner
 from emulators.plant.geometry import AXES, quat_to_matrix
 from emulators.plant.grasp import GraspSet
 from emulators.plant.reality import contact_bodies, dof_tables, initial_q
-from emulators.plant.truth import PlantTruth, TruthSample, internal_wrench
+from emulators.plant.truth import PlantTruth, TruthSample, internal_forces, internal_wrench
 from wamcell.errors import ConfigError, ControlError
 
 Vector = npt.NDArray[np.float64]
@@ -360,24 +360,28 @@ class Plant:
     def truth_sample(self) -> TruthSample:
         """The part of :meth:`truth` a telemetry record needs (object pose, contact wrench,
         internal wrench, contact reports), computed the same way -- the same numbers -- without
-        the twist, drift and snapshot it does not need: cheap enough for every control cycle."""
+        the twist, drift, squeeze force and snapshot it does not need, and with the hands'
+        wrenches written into one vector: cheap enough for every control cycle."""
         pin.forwardKinematics(self._model, self._data, self._q)
         o_m_o = self._data.oMi[self.cell.object_joint]
         reports = tuple(body.report for body in self._contacts)
-        cf = sum((r.force for r in reports), np.zeros(3))
-        cm = sum((r.moment for r in reports), np.zeros(3))
+        cf, cm = np.zeros(3), np.zeros(3)
+        for r in reports:  # sum(..., np.zeros(3)): the same additions in the same order
+            cf = cf + r.force
+            cm = cm + r.moment
+        grasps = self.grasps
         internal: Vector
-        if self.grasps.engaged(0) and self.grasps.engaged(1) and len(self.cell.arms) == 2:
-            frames: list[Vector | None] = []
-            wrenches: list[Vector] = []
+        if grasps.engaged(0) and grasps.engaged(1) and len(self.cell.arms) == 2:
+            f = np.empty(12)
+            points = []
             for i in range(2):
-                frame = self.grasps.hand_frame(i)
+                frame = grasps.hand_frame(i)
                 assert frame is not None
-                local = self.grasps.hand_wrench_local(i)
+                local = grasps.hand_wrench_local(i)
                 r = frame.rotation
-                frames.append(frame.translation.copy())
-                wrenches.append(np.concatenate([r @ local[:3], r @ local[3:]]))
-            internal, _ = internal_wrench(o_m_o.translation, frames, wrenches)
+                f[6 * i:6 * i + 3], f[6 * i + 3:6 * i + 6] = r @ local[:3], r @ local[3:]
+                points.append(frame.translation)
+            internal = internal_forces(o_m_o.translation, points[0], points[1], f)
         else:  # what internal_wrench gives unless both hands hold
             internal = np.zeros(6 * len(self.cell.arms))
         return TruthSample(self.time, o_m_o.homogeneous.copy(), np.concatenate([cf, cm]), internal, reports)

@@ -12,13 +12,14 @@ The squeeze force is its scalar summary along the grasp line u = (p_2 - p_1)/|p_
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
+from controller import fastmath
 from emulators.plant.contact import ContactReport
 from emulators.plant.geometry import skew
 
@@ -61,34 +62,18 @@ class TruthSample(NamedTuple):
     contacts: tuple[ContactReport, ...]
 
 
-def _pick_svd() -> Callable[[Matrix], tuple[Matrix, Vector, Matrix]] | None:
-    try:
-        from numpy.linalg import _umath_linalg
-
-        fast = _umath_linalg.svd_s  # what numpy.linalg.svd(a, full_matrices=False) calls
-        a = np.array([[4.0, 1.0, 0.5], [1.0, 3.0, 2.0]])
-        u, s, vt = fast(a, signature="d->ddd")
-        u0, s0, vt0 = np.linalg.svd(a, full_matrices=False)
-        if np.array_equal(u, u0) and np.array_equal(s, s0) and np.array_equal(vt, vt0):
-            return lambda m: fast(m, signature="d->ddd")
-    except (ImportError, AttributeError, TypeError, ValueError):  # pragma: no cover - other numpy
-        pass
-    return None  # pragma: no cover - other numpy
-
-
-_SVD = _pick_svd()
-
-
 def pinv(a: Matrix) -> Matrix:
     """``numpy.linalg.pinv(a)`` of a real 2-D float64 matrix (default rcond): its very steps on
-    the gufunc its svd calls, so the same numbers with less overhead per call (a truth record
-    each control cycle); the public function where that gufunc is missing or fails."""
-    if _SVD is None or a.dtype != np.float64 or a.ndim != 2 or 0 in a.shape:
-        return np.asarray(np.linalg.pinv(a))  # pragma: no cover - other numpy / shapes
-    u, s, vt = _SVD(a.conjugate())
+    the gufunc its svd calls (:func:`controller.fastmath.svd`), so the same numbers with less
+    overhead per call (a truth record each control cycle); the public function where the SVD
+    fails."""
+    if a.dtype != np.float64 or a.ndim != 2 or 0 in a.shape:
+        return np.asarray(np.linalg.pinv(a))  # pragma: no cover - other shapes
+    u, s, vt = fastmath.svd(a.conjugate())
     if not math.isfinite(float(s.sum())):
         return np.asarray(np.linalg.pinv(a))  # raises where the SVD did not converge
-    cutoff = np.asarray(1e-15)[..., np.newaxis] * np.amax(s, axis=-1, keepdims=True)
+    top = np.maximum.reduce(s, axis=-1, keepdims=True)  # np.amax's C call, without its wrapper
+    cutoff = np.asarray(1e-15)[..., np.newaxis] * top
     large = s > cutoff
     s = np.divide(1, s, where=large, out=s)
     s[~large] = 0
@@ -103,6 +88,24 @@ def grasp_matrix(p_o: Vector, points: Sequence[Vector]) -> Matrix:
         b[3:, :3] = skew(p - p_o)
         blocks.append(b)
     return np.hstack(blocks)
+
+
+def internal_forces(p_o: Vector, p_1: Vector, p_2: Vector, f: Vector) -> Vector:
+    """(I - W⁺W)·f for two grasps at ``p_1``, ``p_2`` ({S}, m) and the 12-vector ``f`` of their
+    wrenches: :func:`internal_wrench`'s first result without its squeeze force (a truth record
+    each control cycle needs only this). W is filled in a copy of its constant part, not built
+    from two ``eye(6)``, two ``skew`` and an ``hstack``: the same entries, so the same numbers."""
+    w = _W_TWO.copy()
+    x, y, z = (p_1 - p_o).tolist()
+    w[3:, 0:3] = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))  # skew(p_1 - p_o)
+    x, y, z = (p_2 - p_o).tolist()
+    w[3:, 6:9] = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
+    out: Vector = f - pinv(w) @ (w @ f)
+    return out
+
+
+#: the constant part of a two-grasp W: its identity blocks
+_W_TWO = np.hstack([np.eye(6), np.eye(6)])
 
 
 def internal_wrench(p_o: Vector, points: Sequence[Vector | None],

@@ -23,3 +23,22 @@ def test_singular_system_raises_control_error() -> None:
         warnings.simplefilter("ignore", RuntimeWarning)
         with pytest.raises(ControlError):
             fastmath.solve(np.zeros((6, 6)), np.ones(6))
+
+
+def test_svd_is_numpys_thin_svd() -> None:
+    rng = np.random.default_rng(21)
+    cases = [rng.normal(size=(6, 12)) for _ in range(200)] + [rng.normal(size=(12, 6)) for _ in range(50)]
+    low = rng.normal(size=(6, 12))
+    low[5] = low[4]
+    cases += [low, np.zeros((6, 12)), np.eye(3)]
+    for a in cases:
+        got, want = fastmath.svd(a), np.linalg.svd(a, full_matrices=False)
+        for x, y in zip(got, want, strict=True):
+            assert x.shape == y.shape and x.tobytes() == y.tobytes()
+
+
+def test_svd_of_nan_is_not_finite() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        _, s, _ = fastmath.svd(np.full((3, 3), np.nan))
+    assert not np.isfinite(s).all()

@@ -2,7 +2,8 @@
 
 * ``controller.fastmath.eigh`` (the J conditioning for telemetry) against ``numpy.linalg.eigh``;
 * ``emulators.plant.truth.pinv`` (the truth record's internal forces) against
-  ``numpy.linalg.pinv``, full rank and rank-deficient;
+  ``numpy.linalg.pinv``, full rank and rank-deficient, and ``internal_forces`` (W filled in
+  place) against ``internal_wrench``;
 * the ring's pose codec on plain floats against its numpy form;
 * the contact bodies' cross product against ``np.cross`` (values, memory order, and the sum a
   wrench takes over it), and the truth record's norm against ``np.linalg.norm``;
@@ -25,7 +26,7 @@ from emulators.cell import _norm
 from emulators.plant.config import CornerConfig
 from emulators.plant.contact import ContactReport, Corner, _cross, _point_forces, _scalar
 from emulators.plant.geometry import axis_points
-from emulators.plant.truth import grasp_matrix, pinv
+from emulators.plant.truth import grasp_matrix, internal_forces, internal_wrench, pinv
 from wamcell.protocols.galil.tables import CommandError
 
 
@@ -61,6 +62,17 @@ def test_pinv_is_numpys() -> None:
     low[0, 0] = 1.0
     assert _same(pinv(low), np.linalg.pinv(low))
     assert _same(pinv(np.zeros((6, 12))), np.linalg.pinv(np.zeros((6, 12))))
+
+
+def test_internal_forces_are_internal_wrenchs() -> None:
+    rng = np.random.default_rng(19)
+    for i in range(500):
+        p_o, p_1, p_2 = (rng.normal(size=3) for _ in range(3))
+        if i % 7 == 0:
+            p_1 = p_o.copy()  # a zero lever arm: skew of zeros (and -0.0)
+        f = rng.normal(size=12) * 10.0 ** rng.uniform(-3, 3)
+        want, _ = internal_wrench(p_o, [p_1, p_2], [f[:6], f[6:]])
+        assert _same(internal_forces(p_o, p_1, p_2, f), want)
 
 
 def test_ring_pose_codec_on_floats_is_the_numpy_form() -> None:
