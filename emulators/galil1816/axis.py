@@ -137,16 +137,24 @@ class Axis:
         return pressed if self.cn[0] < 0 else not pressed
 
     def forward_limit(self) -> bool:
-        x = self.rail.position()
-        return self.faults.forward_limit or self._switch_active(self.geometry.forward_limit_active(x))
+        return self._forward_limit_at(self.rail.position())
 
     def reverse_limit(self) -> bool:
-        x = self.rail.position()
-        return self.faults.reverse_limit or self._switch_active(self.geometry.reverse_limit_active(x))
+        return self._reverse_limit_at(self.rail.position())
 
     def home_input(self) -> bool:
         """``_HM``: 1 while the input is pulled up (off the cam) with CN n1 = -1 (ref §4.2)."""
-        on_cam = self.geometry.on_home_cam(self.rail.position())
+        return self._home_input_at(self.rail.position())
+
+    # the switches with the sled at ``x`` (m): a sample reads the rail once and uses these
+    def _forward_limit_at(self, x: float) -> bool:
+        return self.faults.forward_limit or self._switch_active(self.geometry.forward_limit_active(x))
+
+    def _reverse_limit_at(self, x: float) -> bool:
+        return self.faults.reverse_limit or self._switch_active(self.geometry.reverse_limit_active(x))
+
+    def _home_input_at(self, x: float) -> bool:
+        on_cam = self.geometry.on_home_cam(x)
         return not on_cam if self.cn[1] < 0 else on_cam
 
     @property
@@ -176,30 +184,45 @@ class Axis:
 
     # ------------------------------------------------------------------ the sample
     def sample(self) -> None:
-        """One servo sample (TM)."""
+        """One servo sample (TM).
+
+        The rail is read once, at the start: nothing in a sample moves the sled before the
+        force is set at its end (the plant syncs to the same time on every read), so the
+        encoder, the switches and the home input all see that one position. A :class:`Move`
+        (PA/PR, and PT tracking: the control phase's every sample) steps through
+        :meth:`Move.advance`, without the :class:`SampleIO` and :class:`Step` of the other modes.
+        """
+        faults = self.faults
+        x = self.rail.position()
         raw_before = self._raw
-        if not self.faults.encoder_stuck:
-            self._raw = self.geometry.counts(self.rail.position())
-        index_raw = None if self.faults.encoder_stuck else self.geometry.index_crossed(raw_before, self._raw)
+        if not faults.encoder_stuck:
+            self._raw = self.geometry.counts(x)
+        index_raw = None if faults.encoder_stuck else self.geometry.index_crossed(raw_before, self._raw)
         if self._ce_scale == 1.0:
             self.tp = self._raw + self.offset
         else:
             self.tp = self._encode(self._raw) + self.offset
             index_raw = None if index_raw is None else self._encode(index_raw)
-        if self.faults.amplifier and self.motor_on:
+        if faults.amplifier and self.motor_on:
             self._motor_off(StopCode.AMPLIFIER_FAULT)
-        self._supervise_limits()
-        if self.motion is not None:
-            io = SampleIO(self.tp, self.home_input(), None if index_raw is None else index_raw + self.offset,
-                          self.settings, self.dt)
-            step = self.motion.step(io, self.rp, self.rv)
-            if step.define_zero_at is not None:
-                self._shift(step.define_zero_at)
-            self.rp, self.rv = step.rp, step.rv
-            if self.rv:
-                self.last_dir = 1 if self.rv > 0 else -1
-            if step.done is not None:
-                self._finish(step.done)
+        self._supervise_limits(x)
+        motion = self.motion
+        if motion is not None:
+            zero_at: float | None = None
+            if type(motion) is Move:
+                rp, rv, done = motion.advance(self.rp, self.rv, self.settings, self.dt)
+            else:
+                io = SampleIO(self.tp, self._home_input_at(x),
+                              None if index_raw is None else index_raw + self.offset, self.settings, self.dt)
+                step = motion.step(io, self.rp, self.rv)
+                rp, rv, done, zero_at = step.rp, step.rv, step.done, step.define_zero_at
+            if zero_at is not None:
+                self._shift(zero_at)
+            self.rp, self.rv = rp, rv
+            if rv:
+                self.last_dir = 1 if rv > 0 else -1
+            if done is not None:
+                self._finish(done)
         if self._ref is not None or (self.motion is not None and self.settings["IT"] < 1.0):
             self._smooth()
         self._servo()
@@ -213,12 +236,13 @@ class Axis:
         settled = self.motion is None and (abs(self.rp - ref) < 0.5 or it >= 1.0)
         self._ref = None if settled else ref
 
-    def _supervise_limits(self) -> None:
+    def _supervise_limits(self, x: float) -> None:
+        """Stop for an active limit switch or soft limit in the direction of motion (sled at x, m)."""
         if self.motion is None or isinstance(self.motion, Stop) or self.rv == 0.0:
             return
         forward = self.rv > 0
-        switch = (self.forward_limit() and not int(self.settings["LD"]) & 1) if forward else (
-            self.reverse_limit() and not int(self.settings["LD"]) & 2)
+        switch = (self._forward_limit_at(x) and not int(self.settings["LD"]) & 1) if forward else (
+            self._reverse_limit_at(x) and not int(self.settings["LD"]) & 2)
         soft = self.tp > self.settings["FL"] if forward else self.tp < self.settings["BL"]
         if switch or soft:
             code = StopCode.FORWARD_LIMIT if forward else StopCode.REVERSE_LIMIT

@@ -34,7 +34,7 @@ from emulators.galil1816.geometry import TrackGeometry
 from emulators.galil1816.interpreter import Globals, Identity, Interpreter, Wait
 from emulators.galil1816.sled import Sled, SledParams
 from emulators.physics import RailAxis
-from wamcell.clock import Clock
+from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ConfigError, LinkClosed
 from wamcell.protocols.galil import OK, Download, ErrorCode, Reply, StopCode
 
@@ -174,8 +174,12 @@ class Galil1816:
 
     # ------------------------------------------------------------------ time
     def sample(self) -> None:
-        """One servo sample (the plant calls this when it owns the physics)."""
-        self.axis.faults = self._axis_faults()
+        """One servo sample (the plant calls this when it owns the physics). The axis sees the
+        faults as they are at the sample (a new snapshot only when one has changed)."""
+        f, seen = self.faults, self.axis.faults
+        if (seen.amplifier != f.amplifier or seen.encoder_stuck != f.encoder_stuck
+                or seen.forward_limit != f.forward_limit or seen.reverse_limit != f.reverse_limit):
+            self.axis.faults = self._axis_faults()
         self.axis.sample()
         if self.sled is not None:
             self.sled.step(self.axis.dt)
@@ -204,14 +208,57 @@ class Galil1816:
                 self.advance()
                 await asyncio.sleep(self.config.background_period_s)
         self._next_t = self.clock.now()
+        if isinstance(self.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
+            await self._run_on_callbacks()
         while True:
             await self.clock.sleep_until(self._next_t)
-            self.sample()
-            self._next_t += self.axis.dt
-            behind = (self.clock.now() - self._next_t) / self.axis.dt
-            if behind > MAX_BEHIND:
-                self.skipped_samples += int(behind)
-                self._next_t = self.clock.now() + self.axis.dt
+            self._sampled()
+
+    def _sampled(self) -> None:
+        """One sample of :meth:`run` (external physics) at its time, and the next one's time."""
+        self.sample()
+        self._next_t += self.axis.dt
+        behind = (self.clock.now() - self._next_t) / self.axis.dt
+        if behind > MAX_BEHIND:
+            self.skipped_samples += int(behind)
+            self._next_t = self.clock.now() + self.axis.dt
+
+    async def _run_on_callbacks(self) -> None:
+        """:meth:`run`'s loop on simulated time as loop callbacks, never returning (cancel it).
+
+        Per sample the task's wake-up was a timer at the sample's time whose future woke the
+        task one turn of the loop later, where it sampled and slept again. Here the timer's
+        callback schedules the sample for the next turn itself: the same timers at the same
+        times and the sample at the same place in the same turn, so the same run, without a
+        future, a task step and the sleep's coroutines per sample. A cancelled run samples no
+        more (``ended`` is cancelled at once by the task's cancel); an error in a sample ends
+        the run with it, as in the task.
+        """
+        loop = asyncio.get_running_loop()
+        ended: asyncio.Future[None] = loop.create_future()
+        handle: asyncio.Handle | None = None
+
+        def due() -> None:  # the timer fired: the sleeping task would wake one turn later
+            nonlocal handle
+            handle = loop.call_soon(turn)
+
+        def turn() -> None:
+            nonlocal handle
+            if ended.done():
+                return
+            try:
+                self._sampled()
+            except Exception as exc:
+                ended.set_exception(exc)
+                return
+            delay = self._next_t - loop.time()  # SimClock.sleep_until: asyncio.sleep(delay)
+            handle = loop.call_later(delay, due) if delay > 0 else loop.call_soon(turn)
+
+        handle = loop.call_soon(turn)  # the first sleep_until (the time is now): sleep(0)
+        try:
+            await ended
+        finally:
+            handle.cancel()
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:

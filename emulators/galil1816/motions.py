@@ -48,11 +48,15 @@ class Move:
         self.done_code = done_code
 
     def step(self, io: SampleIO, rp: float, rv: float) -> Step:
-        s = io.settings
-        p, v, arrived = approach(
-            rp, rv, self.target, vmax=s[self.speed_key], acc=s["AC"], dec=s["DC"], dt=io.dt
-        )
-        return Step(p, v, self.done_code if arrived else None)
+        return Step(*self.advance(rp, rv, io.settings, io.dt))
+
+    def advance(self, rp: float, rv: float, s: Mapping[str, float], dt: float
+                ) -> tuple[float, float, int | None]:
+        """:meth:`step` without its objects: (rp, rv, done). A move reads only the settings and
+        dt of the sample, so the axis' servo loop calls this directly (PT tracking is a Move
+        every sample), without building a :class:`SampleIO` and a :class:`Step`."""
+        p, v, arrived = approach(rp, rv, self.target, vmax=s[self.speed_key], acc=s["AC"], dec=s["DC"], dt=dt)
+        return p, v, self.done_code if arrived else None
 
 
 class Jog:
