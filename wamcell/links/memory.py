@@ -218,19 +218,27 @@ class MemoryStream:
     async def read(self, n: int = 4096, timeout: float | None = None) -> bytes:
         if n <= 0:
             raise ValueError(f"read size must be >= 1, got {n}")
-        try:
-            async with asyncio.timeout(timeout):
-                while not self._buf:
-                    if self._closed or self._eof:
-                        raise LinkClosed(f"{self.name}: stream closed")
-                    fut = asyncio.get_running_loop().create_future()
-                    self._waiters.append(fut)
-                    await fut
-        except TimeoutError:
-            raise LinkTimeout(f"{self.name}: no data within {timeout} s") from None
+        if timeout is None:  # no deadline: no timeout context (it would schedule nothing)
+            if not self._buf:
+                await self._arrival()
+        else:
+            try:
+                async with asyncio.timeout(timeout):
+                    await self._arrival()
+            except TimeoutError:
+                raise LinkTimeout(f"{self.name}: no data within {timeout} s") from None
         data = bytes(self._buf[:n])
         del self._buf[:n]
         return data
+
+    async def _arrival(self) -> None:
+        """Wait until there is data; LinkClosed once this end or the peer has closed."""
+        while not self._buf:
+            if self._closed or self._eof:
+                raise LinkClosed(f"{self.name}: stream closed")
+            fut = asyncio.get_running_loop().create_future()
+            self._waiters.append(fut)
+            await fut
 
     async def write(self, data: bytes) -> None:
         peer = self.peer

@@ -247,6 +247,43 @@ async def test_stream_close_wakes_reader() -> None:
     await a.aclose()
 
 
+async def test_stream_read_without_a_deadline_is_the_read_with_one() -> None:
+    """A read with no timeout skips the timeout context: the same bytes, waits and ends as a
+    read with a deadline that never comes (the plain form)."""
+
+    async def script(timeout: float | None) -> list[object]:
+        a, b = memory_stream_pair()
+        seen: list[object] = []
+
+        async def reader() -> None:
+            for n in (1, 4096, 2, 3, 4096, 4096, 4096, 4096, 4096):
+                try:
+                    seen.append(await a.read(n, timeout=timeout))
+                except LinkClosed as exc:
+                    seen.append(type(exc))
+                    return
+
+        task = asyncio.create_task(reader())
+        for chunk in (b"TPX;PA 5\r", b"", b"abc", b"de", b"f"):
+            await b.write(chunk)
+            await asyncio.sleep(0)
+            seen.append(("wrote", chunk))
+        await asyncio.sleep(0)
+        await b.write(b"last")
+        await b.aclose()
+        await task
+        with pytest.raises(LinkClosed):
+            await a.read(timeout=timeout)
+        await a.aclose()
+        with pytest.raises(LinkClosed):
+            await a.read(timeout=timeout)
+        return seen
+
+    plain, fast = await script(1e9), await script(None)
+    assert fast == plain
+    assert b"last" in fast and fast[-1] is LinkClosed
+
+
 def test_package_re_exports_nothing() -> None:
     # each adapter is imported from its own module; no name is resolved by string at run time
     from wamcell import links
