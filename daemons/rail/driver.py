@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import math
 from collections.abc import Awaitable, Callable, Sequence
@@ -67,6 +68,16 @@ BG_FLAG = Message((Value(Operand("BG", "A")),))
 
 def _set(mnemonic: str, value: float) -> FieldCommand:
     return FieldCommand(mnemonic, (Num(float(value)),))
+
+
+@functools.lru_cache(maxsize=4096)
+def _cycle_line(target: int) -> tuple[tuple[Command, Command], bytes]:
+    """The cycle's ``TPX;PA n`` (A.1.2) for an integer target (counts): its commands and the
+    line the codec encodes them to. A pure function of the target, memoised: the sled comes
+    back to the same targets (the insertion's two rails repeat about 4 in 5), and each hit
+    builds no command and encodes nothing."""
+    commands = (TELL_POSITION, _set("PA", target))
+    return commands, encode_line(commands, xyzw=True)
 
 
 class RailDriver:
@@ -150,10 +161,12 @@ class RailDriver:
         await self._drop()
 
     # ------------------------------------------------------------------ requests
-    async def request(self, commands: Sequence[Command], *, timeout: float | None = None) -> list[Reply]:
-        """Send one line; return its replies; ``?`` -> TC1 -> :class:`DeviceError`."""
+    async def request(self, commands: Sequence[Command], *, timeout: float | None = None,
+                      line: bytes | None = None) -> list[Reply]:
+        """Send one line; return its replies; ``?`` -> TC1 -> :class:`DeviceError`. ``line`` is
+        the commands already encoded (the codec's bytes for them), if the caller has it."""
         async with self._lock:
-            replies = await self._exchange(commands, timeout)
+            replies = await self._exchange(commands, timeout, line)
             if any(isinstance(r, Error) for r in replies):
                 (tc,) = await self._exchange([TC1], timeout)
                 if not isinstance(tc, Data):
@@ -162,10 +175,12 @@ class RailDriver:
                 raise DeviceError(code, text, device=self.config.name)
             return replies
 
-    async def _exchange(self, commands: Sequence[Command], timeout: float | None) -> list[Reply]:
+    async def _exchange(self, commands: Sequence[Command], timeout: float | None,
+                        line: bytes | None = None) -> list[Reply]:
         if self.stream is None:
             raise LinkClosed(f"{self.config.name}: not connected")
-        line = encode_line(list(commands), xyzw=True)
+        if line is None:
+            line = encode_line(list(commands), xyzw=True)
         if self._echo:
             self.framer.expect_echo(line)
         wait = self.config.command_timeout_s if timeout is None else timeout
@@ -252,8 +267,8 @@ class RailDriver:
         try:
             if not self.tracking:
                 await self._enter_tracking()
-            line: list[Command] = [TELL_POSITION, _set("PA", target)]
-            replies = await self.request(line, timeout=self.config.cycle_timeout_s)
+            commands, line = _cycle_line(target)
+            replies = await self.request(commands, timeout=self.config.cycle_timeout_s, line=line)
             if not isinstance(replies[0], Data) or isinstance(replies[1], Data):
                 raise ProtocolError(f"{self.config.name}: TPX;PA answered {replies!r}")
             return int(parse_numbers(replies[0].text)[0])

@@ -253,3 +253,19 @@ async def test_over_a_pty_with_echo(tmp_path: Path, caplog: pytest.LogCaptureFix
         await port.aclose()
         servo.cancel()
         await asyncio.gather(servo, return_exceptions=True)
+
+
+def test_the_memoised_cycle_line_is_the_codecs_line() -> None:
+    """``TPX;PA n`` comes from a memo by target: the commands and bytes the plain form built."""
+    import random
+
+    from daemons.rail.driver import TELL_POSITION, _cycle_line, _set
+    from wamcell.protocols.galil import encode_line
+
+    rng = random.Random(5)
+    targets = [0, 1, -1, 314500, -2**31, 2**31 - 1] + [rng.randint(-2**31, 2**31 - 1) for _ in range(500)]
+    for target in targets + targets:  # the second pass from the memo
+        commands, line = _cycle_line(target)
+        plain = [TELL_POSITION, _set("PA", target)]
+        assert list(commands) == plain and line == encode_line(plain, xyzw=True)
+    assert _cycle_line(314500)[1] == b"TPX;PA 314500\r"
