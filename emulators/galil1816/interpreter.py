@@ -94,6 +94,13 @@ class Identity:
     serial: int = 1816
 
 
+#: How each reading of :data:`_READINGS` reads the axis (one table, not one built per reading:
+#: a cycle's ``TPX`` is one)
+_READERS: Final[dict[str, Callable[[Axis], float]]] = {
+    "TP": lambda ax: ax.tp, "TD": lambda ax: ax.aux, "TE": lambda ax: round(ax.te), "RP": lambda ax: ax.rp,
+    "TV": lambda ax: ax.tv(), "TT": lambda ax: ax.volts, "SC": lambda ax: ax.sc, "TS": lambda ax: ax.ts(),
+}
+
 #: ``parse_command`` memoised: a command is a frozen value of its text alone, and the host
 #: repeats the same few texts every cycle (``TPX``, ``PA n`` while the sled stands); a text
 #: that does not parse raises each time, as before (errors are not cached)
@@ -311,12 +318,7 @@ class Interpreter:
         return OK
 
     def _reading(self, mnemonic: str) -> float:
-        ax = self.axis
-        readers: dict[str, Callable[[], float]] = {
-            "TP": lambda: ax.tp, "TD": lambda: ax.aux, "TE": lambda: round(ax.te), "RP": lambda: ax.rp,
-            "TV": ax.tv, "TT": lambda: ax.volts, "SC": lambda: ax.sc, "TS": ax.ts,
-        }
-        return float(readers[mnemonic]())
+        return float(_READERS[mnemonic](self.axis))
 
     def _assign(self, cmd: Assign) -> Reply:
         value = cmd.value

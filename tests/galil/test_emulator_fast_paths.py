@@ -212,3 +212,25 @@ def test_an_error_in_a_sample_ends_the_run_on_callbacks() -> None:
 
     with pytest.raises(RuntimeError, match="the plant is gone"):
         run_sim(main())
+
+
+def test_the_readings_table_reads_what_the_plain_readers_did() -> None:
+    from emulators.galil1816.interpreter import _READERS, _READINGS
+
+    async def main() -> list[tuple[str, float, float]]:
+        dev = Galil1816(SimClock(), EmulatorConfig(start_m=0.05))
+        for text in ("SP 30000", "PR 4000", "BG"):
+            dev.interpreter.run_text(text)
+        out = []
+        ax = dev.axis
+        plain = {"TP": lambda: ax.tp, "TD": lambda: ax.aux, "TE": lambda: round(ax.te), "RP": lambda: ax.rp,
+                 "TV": ax.tv, "TT": lambda: ax.volts, "SC": lambda: ax.sc, "TS": ax.ts}
+        assert set(plain) == set(_READERS) == set(_READINGS)
+        for _ in range(300):
+            dev.sample()
+            out += [(m, dev.interpreter._reading(m), float(plain[m]())) for m in plain]
+        return out
+
+    readings = run_sim(main())
+    assert all(got == want for _, got, want in readings)
+    assert len({got for m, got, _ in readings if m == "TP"}) > 100  # it moved
