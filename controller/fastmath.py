@@ -7,7 +7,7 @@ function otherwise. A singular system yields non-finite values (numpy warns "inv
 which :func:`solve` turns into :class:`~wamcell.errors.ControlError`. :func:`eigh` is
 ``numpy.linalg.eigh`` the same way (the same LAPACK call on the same data: bit for bit), as is
 :func:`svd` ``numpy.linalg.svd(a, full_matrices=False)``, and :func:`einsum` ``numpy.einsum``
-without its Python wrapper (the same C function).
+and :func:`clip` ``numpy.clip`` without their Python wrappers (the same C functions).
 """
 
 from __future__ import annotations
@@ -134,3 +134,23 @@ def _pick_einsum() -> Callable[..., Vector]:
 
 #: ``numpy.einsum(subscripts, *operands)`` (no ``optimize``): the same numbers, ~1 µs less a call
 einsum: Callable[..., Vector] = _pick_einsum()
+
+
+def _pick_clip() -> Callable[..., Vector]:
+    """``np.clip`` without its Python wrappers: for arrays it hands ``(a, lo, hi)`` through
+    ``ndarray.clip`` to this ufunc, so the numbers are the same (NaNs and signed zeros too)."""
+    try:
+        from numpy._core.umath import clip as fast  # type: ignore[attr-defined]
+
+        a = np.array([1.0, -5.0, 0.0, -0.0, np.nan, 7.0])
+        lim = np.array([2.0, 2.0, 0.0, 0.0, 1.0, 3.0])
+        if np.clip(a, -lim, lim).tobytes() == fast(a, -lim, lim).tobytes():
+            ufunc: Callable[..., Vector] = fast
+            return ufunc
+    except (ImportError, AttributeError):  # pragma: no cover - another numpy
+        pass
+    return np.clip  # pragma: no cover - another numpy
+
+
+#: ``numpy.clip(a, lo, hi)`` of float64 arrays: the same numbers, a few µs less a call
+clip: Callable[..., Vector] = _pick_clip()

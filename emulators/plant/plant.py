@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from controller import fastmath
 from emulators.plant.assembly import ArmLayout, CellModel
 from emulators.plant.config import ArmSetup, PlantConfig
 from emulators.plant.contact import Bar, Corner
@@ -38,6 +39,7 @@ from wamcell.errors import ConfigError, ControlError
 
 Vector = npt.NDArray[np.float64]
 Matrix = npt.NDArray[np.float64]
+_max = np.maximum.reduce
 
 
 def _quat_column(qx: float, qy: float, qz: float, qw: float, k: int) -> tuple[float, float, float]:
@@ -169,7 +171,8 @@ class Plant:
         si = self._si
         qs = q[si]  # arms and rails come before the object, so their q and v indices agree
         below, above = self._lo - qs, qs - self._hi
-        if below.max() > 0.0 or above.max() > 0.0:  # lo - q > 0 exactly when q < lo
+        # lo - q > 0 exactly when q < lo; maximum.reduce is .max()'s C call, without its wrapper
+        if _max(below) > 0.0 or _max(above) > 0.0:
             tau[si] += self._k * (np.maximum(below, 0.0) - np.maximum(above, 0.0))
             damping[si] += np.where((below > 0.0) | (above > 0.0), self._c, 0.0)
         model.armature = self._arm0 + h * damping
@@ -229,11 +232,11 @@ class Plant:
         """
         layout = self._arm(arm)
         t = np.asarray(tau, dtype=np.float64)
-        if t.shape != (layout.dof,) or not np.isfinite(t).all():
+        if t.shape != (layout.dof,) or not np.logical_and.reduce(np.isfinite(t)):  # .all()'s C call
             raise ControlError(f"{layout.name} torques must be {layout.dof} finite numbers, "
                                f"got {tau!r}")
         lim = self._tables.torque_limits[arm]
-        self._tau[layout.v_slice] = np.clip(t, -lim, lim)
+        self._tau[layout.v_slice] = fastmath.clip(t, -lim, lim)  # np.clip's ufunc, without its wrappers
 
     def set_rail_force(self, arm: int, force: float) -> None:
         """Motor force on arm ``arm``'s sled, N, clamped to its limit; ControlError if bad."""

@@ -42,3 +42,14 @@ def test_svd_of_nan_is_not_finite() -> None:
         warnings.simplefilter("ignore", RuntimeWarning)
         _, s, _ = fastmath.svd(np.full((3, 3), np.nan))
     assert not np.isfinite(s).all()
+
+
+def test_clip_is_numpys() -> None:
+    rng = np.random.default_rng(22)
+    specials = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 1e-300, -1e-300])
+    for _ in range(500):
+        t = rng.normal(scale=50.0, size=7)
+        t[rng.integers(0, 7)] = rng.choice(specials)
+        lim = np.abs(rng.normal(scale=30.0, size=7))
+        lim[rng.integers(0, 7)] = rng.choice([0.0, np.inf])
+        assert fastmath.clip(t, -lim, lim).tobytes() == np.clip(t, -lim, lim).tobytes()

@@ -47,7 +47,7 @@ def test_bad_torques_are_refused_and_the_old_ones_stay(ideal: Callable[..., Plan
     plant = wam_cell(ideal())
     arm = ArmPort(plant, 1)
     arm.set_joint_torques(np.ones(7))
-    for bad in (np.ones(6), np.array([np.nan] * 7)):
+    for bad in (np.ones(6), np.array([np.nan] * 7), np.array([1.0] * 6 + [-np.inf])):
         with pytest.raises(ControlError):
             arm.set_joint_torques(bad)
     plant.step(0.0005)
