@@ -25,6 +25,7 @@ every byte survives to the parser, which rejects what is not printable ASCII.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Final, TypeAlias
 
@@ -37,6 +38,8 @@ BACKSLASH: Final = 0x5C
 CTRL_Z: Final = 0x1A
 MAX_LINE: Final = 80
 MAX_REPLY: Final = 4096
+#: a run of host bytes that none of the command framer's rules looks at one by one
+_ORDINARY: Final = re.compile(rb"[^\r\n;\"']+")
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,36 +91,52 @@ class CommandFramer:
     _after_download: bool = False  # the CR (LF) ending the line of the closing backslash
 
     def feed(self, data: bytes) -> list[CommandItem]:
+        """The commands completed by ``data``. A run of ordinary bytes (no terminator, quote
+        or apostrophe) that fits the command is appended at once -- what the bytes one by one
+        do then -- and everything else goes through :meth:`_byte`."""
         items: list[CommandItem] = []
-        for byte in data:
-            if self._download:
-                self._download_byte(byte, items)
-                continue
-            if self._after_download:
-                self._after_download = False
-                if byte in (CR, LF):
-                    self._after_cr = byte == CR
+        i, n = 0, len(data)
+        while i < n:
+            if not (self._download or self._after_download or self._dropped):
+                run = _ORDINARY.match(data, i)
+                if run is not None and run.end() - i <= self.max_line - len(self._line):
+                    self._line += data[i:run.end()]
+                    self._after_cr = False
+                    i = run.end()
                     continue
-            if byte == LF and self._after_cr:
-                self._after_cr = False
-                continue
-            self._after_cr = byte == CR
-            if byte in (CR, LF):
-                self._end(items, line_end=True)
-            elif self._dropped:
-                self._dropped += 1
-            elif byte == SEMICOLON and not self._quoted and not self._comment:
-                self._end(items, line_end=False)
-            elif len(self._line) >= self.max_line:
-                self._dropped = len(self._line) + 1
-                self._line.clear()
-            else:
-                if byte == QUOTE and not self._comment:
-                    self._quoted = not self._quoted
-                elif byte == APOSTROPHE and not self._quoted and not self._line.strip(b" \t"):
-                    self._comment = True
-                self._line.append(byte)
+            self._byte(data[i], items)
+            i += 1
         return items
+
+    def _byte(self, byte: int, items: list[CommandItem]) -> None:
+        """One byte of :meth:`feed` (the framing's rules)."""
+        if self._download:
+            self._download_byte(byte, items)
+            return
+        if self._after_download:
+            self._after_download = False
+            if byte in (CR, LF):
+                self._after_cr = byte == CR
+                return
+        if byte == LF and self._after_cr:
+            self._after_cr = False
+            return
+        self._after_cr = byte == CR
+        if byte in (CR, LF):
+            self._end(items, line_end=True)
+        elif self._dropped:
+            self._dropped += 1
+        elif byte == SEMICOLON and not self._quoted and not self._comment:
+            self._end(items, line_end=False)
+        elif len(self._line) >= self.max_line:
+            self._dropped = len(self._line) + 1
+            self._line.clear()
+        else:
+            if byte == QUOTE and not self._comment:
+                self._quoted = not self._quoted
+            elif byte == APOSTROPHE and not self._quoted and not self._line.strip(b" \t"):
+                self._comment = True
+            self._line.append(byte)
 
     def _end(self, items: list[CommandItem], *, line_end: bool) -> None:
         self._quoted = self._comment = False
@@ -237,6 +256,55 @@ class ReplyFramer:
         self._echo.extend(sent)
 
     def feed(self, data: bytes) -> list[ReplyItem]:
+        """The replies completed by ``data``. With no echo expected and no unsolicited byte
+        (all of it ASCII: every reply of a cycle) a data reply is taken up to the ``:`` after
+        its CR LF at once (:meth:`_feed_ascii`); otherwise byte by byte."""
+        if self._echo or not data.isascii():
+            return self._feed_bytes(data)
+        return self._feed_ascii(data)
+
+    def _feed_ascii(self, data: bytes) -> list[ReplyItem]:
+        """:meth:`_feed_bytes` of ASCII bytes with no echo: the same items and state. A data
+        run that would pass ``max_reply`` goes byte by byte (it reports the overflow)."""
+        items: list[ReplyItem] = []
+        i, n = 0, len(data)
+        while i < n:
+            if not self._in_data:  # ':', '?', a stray LF, or the first byte of data
+                item = self._byte(data[i])
+                if item is not None:
+                    items.append(item)
+                i += 1
+                continue
+            end = self._data_end(data, i)
+            stop = n if end < 0 else end
+            if len(self._data) + (stop - i) > self.max_reply:
+                return items + self._feed_bytes(data[i:])
+            self._data += data[i:stop]
+            if end < 0:
+                break
+            done = self._byte(data[end])  # the ':' after CR LF: the data reply
+            assert done is not None
+            items.append(done)
+            i = end + 1
+        return items
+
+    def _data_end(self, data: bytes, i: int) -> int:
+        """Where in ``data`` (from ``i``, inside a data reply) the ``:`` that ends it is: the
+        first one with CR LF before it (counting the bytes already held); -1 if none."""
+        k = data.find(b":", i)
+        while k >= 0:
+            if k - i >= 2:
+                ends = data[k - 2:k] == b"\r\n"
+            elif k - i == 1:
+                ends = data[i] == LF and self._data.endswith(b"\r")
+            else:
+                ends = self._data.endswith(b"\r\n")
+            if ends:
+                return k
+            k = data.find(b":", k + 1)
+        return -1
+
+    def _feed_bytes(self, data: bytes) -> list[ReplyItem]:
         items: list[ReplyItem] = []
         unsolicited = bytearray()
         for byte in data:
