@@ -144,10 +144,15 @@ class GraspSet:
 
     def hand_frame(self, arm: int) -> pin.SE3 | None:
         """World pose of hand ``arm``'s grasp frame on the object (None if open)."""
+        return self.hand_frame_on(arm, self._object_pose())
+
+    def hand_frame_on(self, arm: int, object_pose: pin.SE3) -> pin.SE3 | None:
+        """:meth:`hand_frame` with the object at ``object_pose`` (e.g. the data's own ``oMi``
+        of the object after a forward kinematics: no copy of it needed); None if open."""
         if arm not in self._order:
             return None
         cm = self.models[self._order.index(arm)]
-        return self._object_pose() * cm.joint1_placement
+        return object_pose * cm.joint1_placement
 
     def drift(self) -> float:
         """Largest constraint position error now (m for translation, rad for rotation)."""

@@ -378,7 +378,7 @@ class Plant:
             f = np.empty(12)
             points = []
             for i in range(2):
-                frame = grasps.hand_frame(i)
+                frame = grasps.hand_frame_on(i, o_m_o)  # hand_frame: the same product, no copy
                 assert frame is not None
                 local = grasps.hand_wrench_local(i)
                 r = frame.rotation
