@@ -52,8 +52,9 @@ from emulators.plant.geometry import pose_matrix
 from emulators.plant.ik import reach
 from emulators.plant.plant import Plant
 from emulators.plant.wam_cell import IK_SEEDS, cell_model
+from emulators.sim_wakeups import sleep_between
 from wamcell import wam_data
-from wamcell.clock import Clock, SimClock
+from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ConfigError, DeviceError
 from wamcell.links.base import ByteStream, CanLink
 from wamcell.links.candump import CandumpWriter
@@ -362,7 +363,9 @@ class SimCell:
     async def _rest_until_active(self) -> None:
         """Until its safety puck goes ACTIVE an arm rests where it was placed (a real WAM sits
         on its stops at home; here the pre-grasp posture is held), so start-up does not let it
-        fall while the host wakes the pucks."""
+        fall while the host wakes the pucks. On simulated time the rests run as loop callbacks
+        (:func:`~emulators.sim_wakeups.sleep_between`: the same timers and turns as this
+        task's sleeps, without a task wake-up every rest period)."""
         from wamcell.protocols.puck.states import SafetyMode
 
         p = self.plant
@@ -370,13 +373,32 @@ class SimCell:
         q0 = [np.array(self.config_q0(i), dtype=np.float64) for i in range(len(SIDES))]
         t = self.clock.now()
         step = max(p.substep, self.options.rest_period_s)
-        while waiting:
+
+        def hold() -> None:
             for i, side in enumerate(SIDES):
                 if side in waiting:
                     if self.buses[side].safety.mode == SafetyMode.ACTIVE:
                         waiting.discard(side)
                         continue
                     p.hold_arm(i, q0[i])  # in place: the same state set_state would make
+
+        def rest() -> float | None:  # one wake-up of the loop below: sync, then hold again
+            nonlocal t
+            p.sync()
+            if not waiting:
+                return None
+            hold()
+            t += step
+            return t
+
+        if isinstance(self.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
+            if waiting:
+                hold()
+                t += step
+                await sleep_between(rest, t)
+            return
+        while waiting:
+            hold()
             t += step
             await self.clock.sleep_until(t)
             p.sync()

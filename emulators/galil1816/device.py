@@ -34,6 +34,7 @@ from emulators.galil1816.geometry import TrackGeometry
 from emulators.galil1816.interpreter import Globals, Identity, Interpreter, Wait
 from emulators.galil1816.sled import Sled, SledParams
 from emulators.physics import RailAxis
+from emulators.sim_wakeups import sleep_between
 from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ConfigError, LinkClosed
 from wamcell.protocols.galil import OK, Download, ErrorCode, Reply, StopCode
@@ -201,7 +202,9 @@ class Galil1816:
         External physics (the plant): one sample per TM at its time on the clock, because the
         plant answers every reading at "now" -- so samples must happen at their own times. A
         loop that falls more than ``MAX_BEHIND`` samples behind (real time under load) skips
-        ahead and counts the samples it lost in :attr:`skipped_samples`.
+        ahead and counts the samples it lost in :attr:`skipped_samples`. On simulated time
+        the samples run as loop callbacks (:func:`~emulators.sim_wakeups.sleep_between`: the
+        same timers at the same times and the samples in the same turns, so the same run).
         """
         if self.own_physics:
             while True:
@@ -209,7 +212,8 @@ class Galil1816:
                 await asyncio.sleep(self.config.background_period_s)
         self._next_t = self.clock.now()
         if isinstance(self.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
-            await self._run_on_callbacks()
+            # the same timers and turns as the loop below, without a task's wake-up per sample
+            await sleep_between(self._sample_step, self._next_t)
         while True:
             await self.clock.sleep_until(self._next_t)
             self._sampled()
@@ -223,42 +227,11 @@ class Galil1816:
             self.skipped_samples += int(behind)
             self._next_t = self.clock.now() + self.axis.dt
 
-    async def _run_on_callbacks(self) -> None:
-        """:meth:`run`'s loop on simulated time as loop callbacks, never returning (cancel it).
-
-        Per sample the task's wake-up was a timer at the sample's time whose future woke the
-        task one turn of the loop later, where it sampled and slept again. Here the timer's
-        callback schedules the sample for the next turn itself: the same timers at the same
-        times and the sample at the same place in the same turn, so the same run, without a
-        future, a task step and the sleep's coroutines per sample. A cancelled run samples no
-        more (``ended`` is cancelled at once by the task's cancel); an error in a sample ends
-        the run with it, as in the task.
-        """
-        loop = asyncio.get_running_loop()
-        ended: asyncio.Future[None] = loop.create_future()
-        handle: asyncio.Handle | None = None
-
-        def due() -> None:  # the timer fired: the sleeping task would wake one turn later
-            nonlocal handle
-            handle = loop.call_soon(turn)
-
-        def turn() -> None:
-            nonlocal handle
-            if ended.done():
-                return
-            try:
-                self._sampled()
-            except Exception as exc:
-                ended.set_exception(exc)
-                return
-            delay = self._next_t - loop.time()  # SimClock.sleep_until: asyncio.sleep(delay)
-            handle = loop.call_later(delay, due) if delay > 0 else loop.call_soon(turn)
-
-        handle = loop.call_soon(turn)  # the first sleep_until (the time is now): sleep(0)
-        try:
-            await ended
-        finally:
-            handle.cancel()
+    def _sample_step(self) -> float:
+        """One step of :meth:`run` on simulated time (:func:`sleep_between`): the sample, and
+        the time of the next one."""
+        self._sampled()
+        return self._next_t
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:
