@@ -421,6 +421,7 @@ class SimCell:
     async def _operator(self) -> None:
         """Close each hand once its arm has come to rest at its grasp pose."""
         p, o = self.plant, self.options
+        nominals = [pin.SE3(pose_matrix(self.config.object.grasps[i])) for i in range(len(SIDES))]  # once
         t = self.clock.now()
         while len(self.grasped_at) < len(SIDES):
             t += 0.01
@@ -429,8 +430,7 @@ class SimCell:
             for i, side in enumerate(SIDES):
                 if side in self.grasped_at:
                     continue
-                nominal = pin.SE3(pose_matrix(self.config.object.grasps[i]))
-                err = nominal.actInv(p.grasps.tool_in_object(i, p.q))
+                err = nominals[i].actInv(p.grasps.tool_in_object(i, p.q))
                 slow = float(np.max(np.abs(p.joint_velocities(i)))) < o.grasp_below
                 turned = float(np.linalg.norm(pin.log3(err.rotation)))
                 near = float(np.linalg.norm(err.translation)) < o.grasp_within_m
