@@ -81,9 +81,10 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     from daemons.arm.ring import make_ring_port
     from daemons.telemetry import CELL_TRUTH
     from emulators.cell import SimCell
+    from emulators.sim_wakeups import sleep_between
     from shm_ring.config import RingConfig
     from shm_ring.memory import MemoryRing as ShmMemoryRing
-    from wamcell.clock import SimClock
+    from wamcell.clock import SimClock, SimEventLoop
 
     clock = SimClock()
     cell = SimCell(scenario, clock, devices=devices, log_dir=out)
@@ -102,18 +103,29 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
         arms.append(arm_daemon(scenario, side, clock=clock, pucks=pucks, rail=rail, ring=rings[i],
                                leader=side == "left", even=True, telemetry=tel))
 
+    t_watch = clock.now()
+
+    def record() -> float:
+        """The truth record, the observers and the progress line; the next record's time."""
+        nonlocal t_watch
+        rec = cell.truth_record()
+        tel.write("/cell/truth", rec["t"], rec)
+        for observe in observers:
+            observe(cell, arms)
+        if progress.due(rec["t"]):  # the line is built only when it is shown
+            states = " ".join(f"{a.side}={a.status.state.name.lower():<12}" for a in arms)
+            progress.show(rec["t"], f"{states} contact={rec['contact_force']:5.1f} N")
+        t_watch += scenario.period_s
+        return t_watch
+
     async def watch() -> None:
-        t = clock.now()
+        nonlocal t_watch
+        t_watch = clock.now()
+        if isinstance(asyncio.get_running_loop(), SimEventLoop):
+            # every period as loop callbacks: the same timers and turns as the loop below
+            await sleep_between(record, record())
         while True:
-            rec = cell.truth_record()
-            tel.write("/cell/truth", rec["t"], rec)
-            for observe in observers:
-                observe(cell, arms)
-            if progress.due(rec["t"]):  # the line is built only when it is shown
-                states = " ".join(f"{a.side}={a.status.state.name.lower():<12}" for a in arms)
-                progress.show(rec["t"], f"{states} contact={rec['contact_force']:5.1f} N")
-            t += scenario.period_s
-            await clock.sleep_until(t)
+            await clock.sleep_until(record())
 
     watcher = asyncio.ensure_future(watch())
     try:
