@@ -133,6 +133,7 @@ def instrument() -> None:
         (WamBusEmulator, "_receiver", "puck emulator"),
         (WamBusEmulator, "call_later", "puck emulator"),
         (device.Galil1816, "run", "galil emulator"),
+        (device.Galil1816, "_sample_step", "galil emulator"),  # run's step on simulated time
         (device.Galil1816, "execute", "galil emulator"),
         (device.Galil1816, "sample", "galil emulator"),
         (memory.MemoryBus, "_deliver", "links (memory bus/stream)"),
