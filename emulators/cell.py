@@ -533,15 +533,26 @@ class DirectRail:
             self.ref += step
 
     async def servo(self) -> None:
+        """The servo every ``servo_period_s`` until cancelled (on simulated time as loop
+        callbacks: :func:`~emulators.sim_wakeups.sleep_between`, the same timers and turns)."""
         o, p = self.cell.options, self.cell.plant
         t = self.cell.clock.now()
-        while True:
-            t += o.servo_period_s
-            await self.cell.clock.sleep_until(t)
+
+        def sample() -> float:
+            nonlocal t
             self._profile(o.servo_period_s)
             p.sync()
             x, v = p.rail_position(self.arm), p.rail_velocity(self.arm)
             p.set_rail_force(self.arm, o.rail_kp * (self.ref - x) + o.rail_kd * (self.ref_v - v))
+            t += o.servo_period_s
+            return t
+
+        t += o.servo_period_s
+        if isinstance(self.cell.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
+            await sleep_between(sample, t)
+        while True:
+            await self.cell.clock.sleep_until(t)
+            sample()
 
 
 def planar_plant(scenario: Scenario) -> Plant:
