@@ -89,5 +89,9 @@ def parse_numbers(text: str) -> tuple[float, ...]:
     stripped = text.strip()
     if not stripped:
         raise ProtocolError("empty reply where numbers were expected")
-    parts = stripped.split(",") if "," in stripped else re.split(r"\s+(?=[-+$\d.])", stripped, flags=re.ASCII)
-    return tuple(parse_number(p) for p in parts)
+    parts = stripped.split(",") if "," in stripped else _MG_SPLIT.split(stripped)
+    return tuple([parse_number(p) for p in parts])
+
+
+#: where ``MG`` values separated by spaces split (compiled once: a reply is parsed per cycle)
+_MG_SPLIT = re.compile(r"\s+(?=[-+$\d.])", re.ASCII)
