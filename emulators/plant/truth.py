@@ -72,12 +72,15 @@ def pinv(a: Matrix) -> Matrix:
     u, s, vt = fastmath.svd(a.conjugate())
     if not math.isfinite(float(s.sum())):
         return np.asarray(np.linalg.pinv(a))  # raises where the SVD did not converge
-    top = np.maximum.reduce(s, axis=-1, keepdims=True)  # np.amax's C call, without its wrapper
-    cutoff = np.asarray(1e-15)[..., np.newaxis] * top
-    large = s > cutoff
+    # numpy's steps on a 2-D matrix with fewer wrappers: amax's C call, the rcond product as a
+    # float64 product (NEP 50: the same multiply), .T for np.transpose (the same views), and
+    # the zeroing of the small singular values only where there is one
+    top = np.maximum.reduce(s, axis=-1, keepdims=True)
+    large = s > 1e-15 * top
     s = np.divide(1, s, where=large, out=s)
-    s[~large] = 0
-    return np.asarray(np.matmul(np.transpose(vt), np.multiply(s[..., np.newaxis], np.transpose(u))))
+    if not np.logical_and.reduce(large):
+        s[~large] = 0
+    return np.asarray(np.matmul(vt.T, np.multiply(s[..., np.newaxis], u.T)))
 
 
 def grasp_matrix(p_o: Vector, points: Sequence[Vector]) -> Matrix:

@@ -62,6 +62,14 @@ def test_pinv_is_numpys() -> None:
     low[0, 0] = 1.0
     assert _same(pinv(low), np.linalg.pinv(low))
     assert _same(pinv(np.zeros((6, 12))), np.linalg.pinv(np.zeros((6, 12))))
+    cut = 0
+    for _ in range(50):  # a row repeated: a singular value of rounding size, below the cutoff
+        dup = rng.normal(size=(6, 12))
+        dup[5] = dup[4] * 3.0
+        s = np.linalg.svd(dup, compute_uv=False)
+        cut += bool(0.0 < s[-1] <= 1e-15 * s[0])
+        assert _same(pinv(dup), np.linalg.pinv(dup))
+    assert cut > 10  # the zeroing of small singular values was exercised
 
 
 def test_internal_forces_are_internal_wrenchs() -> None:
