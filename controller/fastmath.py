@@ -5,8 +5,9 @@
 this numpy has it (checked once at import on a known system) and falls back to the public
 function otherwise. A singular system yields non-finite values (numpy warns "invalid value"),
 which :func:`solve` turns into :class:`~wamcell.errors.ControlError`. :func:`eigh` is
-``numpy.linalg.eigh`` the same way (the same LAPACK call on the same data: bit for bit), and
-:func:`einsum` ``numpy.einsum`` without its Python wrapper (the same C function).
+``numpy.linalg.eigh`` the same way (the same LAPACK call on the same data: bit for bit), as is
+:func:`svd` ``numpy.linalg.svd(a, full_matrices=False)``, and :func:`einsum` ``numpy.einsum``
+and :func:`clip` ``numpy.clip`` without their Python wrappers (the same C functions).
 """
 
 from __future__ import annotations
@@ -85,6 +86,35 @@ def eigh(a: Matrix) -> tuple[Vector, Matrix]:
     return np.asarray(w), np.asarray(v)
 
 
+def _pick_svd() -> Callable[[Matrix], tuple[Matrix, Vector, Matrix]] | None:
+    try:
+        from numpy.linalg import _umath_linalg
+
+        fast = _umath_linalg.svd_s  # what numpy.linalg.svd(a, full_matrices=False) calls
+        a = np.array([[4.0, 1.0, 0.5], [1.0, 3.0, 2.0]])
+        u, s, vt = fast(a, signature="d->ddd")
+        u0, s0, vt0 = np.linalg.svd(a, full_matrices=False)
+        if np.array_equal(u, u0) and np.array_equal(s, s0) and np.array_equal(vt, vt0):
+            return lambda m: fast(m, signature="d->ddd")
+    except (ImportError, AttributeError, TypeError, ValueError):  # pragma: no cover - other numpy
+        pass
+    return None  # pragma: no cover - other numpy
+
+
+_SVD = _pick_svd()
+
+
+def svd(a: Matrix) -> tuple[Matrix, Vector, Matrix]:
+    """``numpy.linalg.svd(a, full_matrices=False)`` of a real 2-D float64 matrix: (u, s, vt),
+    the same numbers. Where the SVD does not converge the gufunc gives non-finite values
+    (numpy warns "invalid value") where the public function raises LinAlgError: check
+    ``s`` (or call the public function) where that matters."""
+    if _SVD is not None:
+        return _SVD(a)
+    u, s, vt = np.linalg.svd(a, full_matrices=False)  # pragma: no cover - other numpy
+    return np.asarray(u), np.asarray(s), np.asarray(vt)  # pragma: no cover - other numpy
+
+
 def _pick_einsum() -> Callable[..., Vector]:
     """``np.einsum`` without its Python wrapper: with ``optimize`` off (its default) the
     wrapper only hands the operands to this C function, so the numbers are the same."""
@@ -104,3 +134,23 @@ def _pick_einsum() -> Callable[..., Vector]:
 
 #: ``numpy.einsum(subscripts, *operands)`` (no ``optimize``): the same numbers, ~1 µs less a call
 einsum: Callable[..., Vector] = _pick_einsum()
+
+
+def _pick_clip() -> Callable[..., Vector]:
+    """``np.clip`` without its Python wrappers: for arrays it hands ``(a, lo, hi)`` through
+    ``ndarray.clip`` to this ufunc, so the numbers are the same (NaNs and signed zeros too)."""
+    try:
+        from numpy._core.umath import clip as fast  # type: ignore[attr-defined]
+
+        a = np.array([1.0, -5.0, 0.0, -0.0, np.nan, 7.0])
+        lim = np.array([2.0, 2.0, 0.0, 0.0, 1.0, 3.0])
+        if np.clip(a, -lim, lim).tobytes() == fast(a, -lim, lim).tobytes():
+            ufunc: Callable[..., Vector] = fast
+            return ufunc
+    except (ImportError, AttributeError):  # pragma: no cover - another numpy
+        pass
+    return np.clip  # pragma: no cover - another numpy
+
+
+#: ``numpy.clip(a, lo, hi)`` of float64 arrays: the same numbers, a few µs less a call
+clip: Callable[..., Vector] = _pick_clip()

@@ -52,8 +52,9 @@ from emulators.plant.geometry import pose_matrix
 from emulators.plant.ik import reach
 from emulators.plant.plant import Plant
 from emulators.plant.wam_cell import IK_SEEDS, cell_model
+from emulators.sim_wakeups import sleep_between
 from wamcell import wam_data
-from wamcell.clock import Clock, SimClock
+from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ConfigError, DeviceError
 from wamcell.links.base import ByteStream, CanLink
 from wamcell.links.candump import CandumpWriter
@@ -241,6 +242,8 @@ class SimCell:
                 config.right, rail=replace(config.right.rail, initial_position=self.options.parked_m)))
         self.config = config
         self.plant = Plant(cell_model(self.config), self.config)
+        r = self.config.object.radius
+        self._seat_offset = np.array([0.0, -r, r])  # the seat in the corner frame, m
         p = self.scenario.plant
         self.torque_delay = TorqueDelay.install(self.plant, p.torque_delay_s, p.torque_jitter_s,
                                                 p.torque_jitter_seed)
@@ -360,7 +363,9 @@ class SimCell:
     async def _rest_until_active(self) -> None:
         """Until its safety puck goes ACTIVE an arm rests where it was placed (a real WAM sits
         on its stops at home; here the pre-grasp posture is held), so start-up does not let it
-        fall while the host wakes the pucks."""
+        fall while the host wakes the pucks. On simulated time the rests run as loop callbacks
+        (:func:`~emulators.sim_wakeups.sleep_between`: the same timers and turns as this
+        task's sleeps, without a task wake-up every rest period)."""
         from wamcell.protocols.puck.states import SafetyMode
 
         p = self.plant
@@ -368,13 +373,32 @@ class SimCell:
         q0 = [np.array(self.config_q0(i), dtype=np.float64) for i in range(len(SIDES))]
         t = self.clock.now()
         step = max(p.substep, self.options.rest_period_s)
-        while waiting:
+
+        def hold() -> None:
             for i, side in enumerate(SIDES):
                 if side in waiting:
                     if self.buses[side].safety.mode == SafetyMode.ACTIVE:
                         waiting.discard(side)
                         continue
                     p.hold_arm(i, q0[i])  # in place: the same state set_state would make
+
+        def rest() -> float | None:  # one wake-up of the loop below: sync, then hold again
+            nonlocal t
+            p.sync()
+            if not waiting:
+                return None
+            hold()
+            t += step
+            return t
+
+        if isinstance(self.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
+            if waiting:
+                hold()
+                t += step
+                await sleep_between(rest, t)
+            return
+        while waiting:
+            hold()
             t += step
             await self.clock.sleep_until(t)
             p.sync()
@@ -397,6 +421,7 @@ class SimCell:
     async def _operator(self) -> None:
         """Close each hand once its arm has come to rest at its grasp pose."""
         p, o = self.plant, self.options
+        nominals = [pin.SE3(pose_matrix(self.config.object.grasps[i])) for i in range(len(SIDES))]  # once
         t = self.clock.now()
         while len(self.grasped_at) < len(SIDES):
             t += 0.01
@@ -405,8 +430,7 @@ class SimCell:
             for i, side in enumerate(SIDES):
                 if side in self.grasped_at:
                     continue
-                nominal = pin.SE3(pose_matrix(self.config.object.grasps[i]))
-                err = nominal.actInv(p.grasps.tool_in_object(i, p.q))
+                err = nominals[i].actInv(p.grasps.tool_in_object(i, p.q))
                 slow = float(np.max(np.abs(p.joint_velocities(i)))) < o.grasp_below
                 turned = float(np.linalg.norm(pin.log3(err.rotation)))
                 near = float(np.linalg.norm(err.translation)) < o.grasp_within_m
@@ -424,16 +448,16 @@ class SimCell:
         internal = 0.0
         if f_int.size >= 9:  # the larger of the two hands' internal (squeezing) forces
             internal = max(_norm(f_int[0:3]), _norm(f_int[6:9]))
-        disp = np.zeros(3)
+        disp, largest = np.zeros(3), 0.0  # the displacement of the body pushed the furthest
         for c in tr.contacts:
-            if _norm(c.displacement) > _norm(disp):
-                disp = np.asarray(c.displacement)
+            size = _norm(c.displacement)
+            if size > largest:
+                disp, largest = np.asarray(c.displacement), size
         seat = np.zeros(4)
         for body in self.plant.contact_bodies:
             if isinstance(body, Corner):  # the pipe's axis one outer radius off floor and wall
                 rot = body.rotation
-                r = self.config.object.radius
-                seat[:3] = body.origin + rot @ np.array([0.0, -r, r])
+                seat[:3] = body.origin + rot @ self._seat_offset
                 seat[3] = math.atan2(rot[1, 0], rot[0, 0])
         return {
             "t": self.clock.now(),
@@ -509,15 +533,26 @@ class DirectRail:
             self.ref += step
 
     async def servo(self) -> None:
+        """The servo every ``servo_period_s`` until cancelled (on simulated time as loop
+        callbacks: :func:`~emulators.sim_wakeups.sleep_between`, the same timers and turns)."""
         o, p = self.cell.options, self.cell.plant
         t = self.cell.clock.now()
-        while True:
-            t += o.servo_period_s
-            await self.cell.clock.sleep_until(t)
+
+        def sample() -> float:
+            nonlocal t
             self._profile(o.servo_period_s)
             p.sync()
             x, v = p.rail_position(self.arm), p.rail_velocity(self.arm)
             p.set_rail_force(self.arm, o.rail_kp * (self.ref - x) + o.rail_kd * (self.ref_v - v))
+            t += o.servo_period_s
+            return t
+
+        t += o.servo_period_s
+        if isinstance(self.cell.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
+            await sleep_between(sample, t)
+        while True:
+            await self.cell.clock.sleep_until(t)
+            sample()
 
 
 def planar_plant(scenario: Scenario) -> Plant:

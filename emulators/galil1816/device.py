@@ -34,7 +34,8 @@ from emulators.galil1816.geometry import TrackGeometry
 from emulators.galil1816.interpreter import Globals, Identity, Interpreter, Wait
 from emulators.galil1816.sled import Sled, SledParams
 from emulators.physics import RailAxis
-from wamcell.clock import Clock
+from emulators.sim_wakeups import sleep_between
+from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ConfigError, LinkClosed
 from wamcell.protocols.galil import OK, Download, ErrorCode, Reply, StopCode
 
@@ -174,8 +175,12 @@ class Galil1816:
 
     # ------------------------------------------------------------------ time
     def sample(self) -> None:
-        """One servo sample (the plant calls this when it owns the physics)."""
-        self.axis.faults = self._axis_faults()
+        """One servo sample (the plant calls this when it owns the physics). The axis sees the
+        faults as they are at the sample (a new snapshot only when one has changed)."""
+        f, seen = self.faults, self.axis.faults
+        if (seen.amplifier != f.amplifier or seen.encoder_stuck != f.encoder_stuck
+                or seen.forward_limit != f.forward_limit or seen.reverse_limit != f.reverse_limit):
+            self.axis.faults = self._axis_faults()
         self.axis.sample()
         if self.sled is not None:
             self.sled.step(self.axis.dt)
@@ -197,21 +202,36 @@ class Galil1816:
         External physics (the plant): one sample per TM at its time on the clock, because the
         plant answers every reading at "now" -- so samples must happen at their own times. A
         loop that falls more than ``MAX_BEHIND`` samples behind (real time under load) skips
-        ahead and counts the samples it lost in :attr:`skipped_samples`.
+        ahead and counts the samples it lost in :attr:`skipped_samples`. On simulated time
+        the samples run as loop callbacks (:func:`~emulators.sim_wakeups.sleep_between`: the
+        same timers at the same times and the samples in the same turns, so the same run).
         """
         if self.own_physics:
             while True:
                 self.advance()
                 await asyncio.sleep(self.config.background_period_s)
         self._next_t = self.clock.now()
+        if isinstance(self.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
+            # the same timers and turns as the loop below, without a task's wake-up per sample
+            await sleep_between(self._sample_step, self._next_t)
         while True:
             await self.clock.sleep_until(self._next_t)
-            self.sample()
-            self._next_t += self.axis.dt
-            behind = (self.clock.now() - self._next_t) / self.axis.dt
-            if behind > MAX_BEHIND:
-                self.skipped_samples += int(behind)
-                self._next_t = self.clock.now() + self.axis.dt
+            self._sampled()
+
+    def _sampled(self) -> None:
+        """One sample of :meth:`run` (external physics) at its time, and the next one's time."""
+        self.sample()
+        self._next_t += self.axis.dt
+        behind = (self.clock.now() - self._next_t) / self.axis.dt
+        if behind > MAX_BEHIND:
+            self.skipped_samples += int(behind)
+            self._next_t = self.clock.now() + self.axis.dt
+
+    def _sample_step(self) -> float:
+        """One step of :meth:`run` on simulated time (:func:`sleep_between`): the sample, and
+        the time of the next one."""
+        self._sampled()
+        return self._next_t
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:
