@@ -16,6 +16,7 @@ remote frames and extended ids are rejected with :class:`~wamcell.errors.Protoco
 
 from __future__ import annotations
 
+import contextlib
 import io
 import pathlib
 from collections.abc import Iterable, Iterator
@@ -28,6 +29,14 @@ from wamcell.protocols.frame import CanFrame
 def format_candump(frame: CanFrame, channel: str = "can0") -> str:
     """One ``candump -L`` line (no newline): ``(SECONDS.MICROS) CHANNEL ID#DATA``."""
     return f"({frame.timestamp:.6f}) {channel} {frame}"
+
+
+def format_candump_lines(frames: Iterable[CanFrame], channel: str = "can0") -> str:
+    """The ``candump -L`` lines of ``frames``, each ended by a newline: the text of
+    ``format_candump(f, channel) + "\n"`` for each, joined (the frame's cansend form,
+    ``CanFrame.__str__``, written out here so a log's many lines take one pass)."""
+    return "".join([f"({f.timestamp:.6f}) {channel} {f.can_id:03X}#{f.data.hex().upper()}\n"
+                    for f in frames])
 
 
 def parse_candump(line: str) -> tuple[CanFrame, str]:
@@ -94,24 +103,40 @@ def iter_candump(lines: Iterable[str]) -> Iterator[tuple[CanFrame, str]]:
 class CandumpWriter:
     """Append frames to a candump log file.
 
-    Lines go to a 64 KiB buffer and reach the OS on ``flush``/``aclose`` or when the buffer
-    fills -- a page-cache write of microseconds, so this stays on the loop thread: handing it
-    to an executor thread would make simulated-time runs non-deterministic. ``tap`` has the
-    :data:`wamcell.links.memory.Tap` signature, so ``bus.add_tap(writer.tap)`` logs a bus.
+    Frames are kept (they are frozen values) and formatted ``batch`` at a time
+    (:func:`format_candump_lines`) into a 64 KiB buffer that reaches the OS on
+    ``flush``/``aclose`` or when it fills -- a page-cache write of microseconds, so this stays
+    on the loop thread: handing it to an executor thread would make simulated-time runs
+    non-deterministic. ``tap`` has the :data:`wamcell.links.memory.Tap` signature, so
+    ``bus.add_tap(writer.tap)`` logs a bus. The file holds the same bytes as one line written
+    per frame; a writer dropped unclosed still writes what it kept (as the file buffer would).
     """
 
-    def __init__(self, path: str | pathlib.Path, channel: str = "can0", *, append: bool = False) -> None:
+    def __init__(self, path: str | pathlib.Path, channel: str = "can0", *, append: bool = False,
+                 batch: int = 512) -> None:
+        if batch < 1:
+            raise ValueError(f"batch must be >= 1 frame, got {batch}")
         self.path = pathlib.Path(path)
         self.channel = channel
         self.count = 0
+        self.batch = batch
+        self._kept: list[CanFrame] = []
         self._file: io.TextIOWrapper | None = open(  # noqa: SIM115 - closed in aclose
             self.path, "a" if append else "w", encoding="ascii", buffering=1 << 16)
 
     def write_nowait(self, frame: CanFrame) -> None:
         if self._file is None:
             raise LinkClosed(f"{self.path}: candump writer is closed")
-        self._file.write(format_candump(frame, self.channel) + "\n")
+        kept = self._kept
+        kept.append(frame)
         self.count += 1
+        if len(kept) >= self.batch:
+            self._format()
+
+    def _format(self) -> None:
+        kept, self._kept = self._kept, []
+        if kept and self._file is not None:
+            self._file.write(format_candump_lines(kept, self.channel))
 
     def tap(self, frame: CanFrame, sender: str = "") -> None:
         self.write_nowait(frame)
@@ -121,12 +146,18 @@ class CandumpWriter:
 
     async def flush(self) -> None:
         if self._file is not None:
+            self._format()
             self._file.flush()
 
     async def aclose(self) -> None:
         if self._file is not None:
+            self._format()
             self._file.close()
             self._file = None
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self._format()
 
     async def __aenter__(self) -> CandumpWriter:
         return self

@@ -10,7 +10,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wamcell.errors import LinkClosed, ProtocolError
-from wamcell.links.candump import CandumpWriter, format_candump, iter_candump, parse_candump
+from wamcell.links.candump import (
+    CandumpWriter,
+    format_candump,
+    format_candump_lines,
+    iter_candump,
+    parse_candump,
+)
 from wamcell.links.memory import MemoryBus
 from wamcell.protocols.frame import CanFrame
 
@@ -19,6 +25,15 @@ def test_golden_format() -> None:
     frame = CanFrame(0x123, bytes.fromhex("DEADBEEF"), 1700000000.123456)
     assert format_candump(frame) == "(1700000000.123456) can0 123#DEADBEEF"
     assert format_candump(CanFrame(0x404, b"", 0.5), "vcan0") == "(0.500000) vcan0 404#"
+
+
+_FRAMES = st.lists(st.builds(CanFrame, st.integers(0, 0x7FF), st.binary(max_size=8),
+                             st.floats(0, 2e9, allow_nan=False)), max_size=20)
+
+
+@given(_FRAMES, st.sampled_from(["can0", "left", "vcan12"]))
+def test_bulk_lines_are_the_lines_one_by_one(frames: list[CanFrame], channel: str) -> None:
+    assert format_candump_lines(frames, channel) == "".join(format_candump(f, channel) + "\n" for f in frames)
 
 
 @pytest.mark.parametrize(("line", "frame", "stamp", "channel"), [
@@ -96,3 +111,35 @@ async def test_writer_logs_a_bus(tmp_path: pathlib.Path) -> None:
     await w2.flush()
     await w2.aclose()
     assert len(path.read_text().splitlines()) == 4
+
+
+@pytest.mark.parametrize("batch", [1, 3, 512])
+async def test_writer_batches_write_the_bytes_of_one_line_per_frame(tmp_path: pathlib.Path,
+                                                                    batch: int) -> None:
+    frames = [CanFrame(0x400 + i % 0x3FF, bytes([i % 256] * (i % 9)), 0.000125 * i) for i in range(1000)]
+    path = tmp_path / "bus.log"
+    writer = CandumpWriter(path, "left", batch=batch)
+    for f in frames[:500]:
+        writer.tap(f, "pucks")
+    await writer.flush()  # what was kept is in the file after a flush
+    assert path.read_text() == format_candump_lines(frames[:500], "left")
+    for f in frames[500:]:
+        writer.write_nowait(f)
+    await writer.aclose()
+    assert writer.count == 1000
+    assert path.read_bytes() == "".join(format_candump(f, "left") + "\n" for f in frames).encode()
+    with pytest.raises(LinkClosed):
+        writer.write_nowait(frames[0])
+
+
+def test_writer_dropped_unclosed_keeps_its_lines(tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "bus.log"
+    writer = CandumpWriter(path, batch=100)
+    writer.write_nowait(CanFrame(0x123, b"\x01", 1.5))
+    del writer  # as the file buffer would be written when its object goes
+    assert path.read_text() == "(1.500000) can0 123#01\n"
+
+
+def test_writer_batch_must_be_positive(tmp_path: pathlib.Path) -> None:
+    with pytest.raises(ValueError, match="batch"):
+        CandumpWriter(tmp_path / "x.log", batch=0)
