@@ -49,7 +49,7 @@ import numpy.typing as npt
 
 from daemons.puck.config import DriverConfig
 from daemons.puck.startup import ARM, SAFETY_ID, DriverState, StartupSteps
-from wamcell.clock import Clock
+from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ControlError, DeviceError, LinkTimeout, SafetyFault, WamcellError
 from wamcell.links.base import CanLink
 from wamcell.protocols.puck import PositionReply, make_get, make_wam_torques, wrap22
@@ -67,7 +67,9 @@ class PuckDriver(StartupSteps):
         self._got: dict[int, int] = {}
         self._t_last = 0.0
         self._collecting = False
-        self._done = asyncio.Event()
+        #: every arm puck's reply of this exchange is in; ``_waiter`` is the exchange's wait
+        self._complete = False
+        self._waiter: asyncio.Future[None] | None = None
         self._poll: asyncio.Future[int] | None = None
         #: whether the last :meth:`positions` got every puck's reply in time (else some counts
         #: are the last good ones, of an earlier cycle)
@@ -116,13 +118,15 @@ class PuckDriver(StartupSteps):
         self._got[reply.sender] = reply.position
         if len(self._got) == len(ARM):
             self._t_last = t
-            self._done.set()
+            self._complete = True
+            if self._waiter is not None:
+                _wake(self._waiter)
         return True
 
     async def _exchange(self) -> tuple[dict[int, int], float | None]:
         """GET P to group 4 and collect the replies: (puck → counts, latency if complete)."""
         self._got = {}
-        self._done.clear()
+        self._complete = False
         self._collecting = True
         t0 = self.clock.now()
         try:
@@ -130,7 +134,7 @@ class PuckDriver(StartupSteps):
             await self._wait_replies(t0 + self.cfg.cycle_timeout_s)
         finally:
             self._collecting = False
-        return self._got, (self._t_last - t0 if self._done.is_set() else None)
+        return self._got, (self._t_last - t0 if self._complete else None)
 
     async def positions(self) -> npt.NDArray[np.float64]:
         """The first half of a cycle split in two (the arm daemon computes its torques from
@@ -170,18 +174,36 @@ class PuckDriver(StartupSteps):
             await self._poll_safety()
 
     async def _wait_replies(self, deadline: float) -> None:
-        """Until every reply is in or ``deadline`` (s, on the clock): the clock's own wait, a
-        timerfd on real time (an asyncio timer waits whole milliseconds: 1.5 ms became 2-3)."""
-        if self._done.is_set():
+        """Until every reply is in or ``deadline`` (s, on the clock), on one future that the
+        last reply (:meth:`_collect`) or the timeout resolves. On simulated time the timeout is
+        a loop timer at the instant ``SimClock.sleep_until`` would wake (no task per cycle);
+        otherwise it is the clock's own wait in one task, a timerfd on real time (an asyncio
+        timer waits whole milliseconds: 1.5 ms became 2-3)."""
+        if self._complete:
             return
-        replies = asyncio.ensure_future(self._done.wait())
-        timer = asyncio.ensure_future(self.clock.sleep_until(deadline))
+        loop = asyncio.get_running_loop()
+        fut: asyncio.Future[None] = loop.create_future()
+        self._waiter = fut
+        if isinstance(self.clock, SimClock) and isinstance(loop, SimEventLoop):
+            delay = deadline - loop.time()
+            timer = loop.call_later(delay if delay > 0 else 0, _wake, fut)
+            try:
+                await fut
+            finally:
+                self._waiter = None
+                timer.cancel()
+            return
+        task = asyncio.ensure_future(self._time_out(deadline, fut))
         try:
-            await asyncio.wait((replies, timer), return_when=asyncio.FIRST_COMPLETED)
+            await fut
         finally:
-            for task in (replies, timer):
-                task.cancel()
-            await asyncio.gather(replies, timer, return_exceptions=True)
+            self._waiter = None
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
+
+    async def _time_out(self, deadline: float, fut: asyncio.Future[None]) -> None:
+        await self.clock.sleep_until(deadline)
+        _wake(fut)
 
     async def cycle(self, torques_nm: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """One control cycle: positions in, torques out. Returns joint angles, rad.
@@ -315,3 +337,8 @@ class PuckDriver(StartupSteps):
         self._cancel_poll()
         await self.client.aclose()
         self.state = DriverState.OFF
+
+
+def _wake(fut: asyncio.Future[None]) -> None:
+    if not fut.done():
+        fut.set_result(None)
