@@ -79,6 +79,12 @@ class ArmModel:
             self._velocities = self.transmission.j2pp @ self.plant.joint_velocities()
             self._cache_t = self.t
 
+    def torques_vary(self) -> bool:
+        """Whether a motor's torque follows the plant's state (it brakes or servos), so it may
+        change between bus events; otherwise only the events that call :meth:`torques_changed`
+        (commands, SETs, wake-ups, safety changes) change it."""
+        return any(m.state_dependent for m in self.motors)
+
     def torques_changed(self) -> None:
         """A puck's torque output may have changed: applied at the next physics step when we
         own the plant, at once for an external one."""

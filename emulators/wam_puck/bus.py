@@ -318,6 +318,10 @@ class WamBusEmulator:
                 if not req.group or d.obeys_groups:
                     replies += d.on_get(req.prop_id)
             self._send_replies(replies, now)
+            # a GET changes no puck's mode or command: only torques that follow the plant's
+            # state can differ from what the last event applied (most frames of a cycle)
+            if not self.arm.torques_vary():
+                return
         self._torques_changed()
 
     def _send_replies(self, replies: list[CanFrame], now: float) -> None:

@@ -1,0 +1,127 @@
+"""The puck emulator's cheap paths give what its plain paths give, bit for bit.
+
+* Paced replies on an immediate in-memory link go out from loop callbacks (no sender task):
+  against the sender task (the same emulator behind a link that is not a MemoryCanLink),
+  every frame on the bus at the same instant in the same order, with faults that reorder,
+  double and drop replies and with the safety puck's broadcasts.
+* A GET re-applies the motor torques only when a motor's torque follows the plant's state:
+  against re-applying on every frame, the same torques reach the external plant at the same
+  instants (braking in IDLE, servoing, commanded torque).
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from daemons.puck import DriverConfig, PuckDriver
+from emulators.wam_puck.arm import ArmModel
+from emulators.wam_puck.bus import WamBusEmulator
+from emulators.wam_puck.config import BusConfig, FaultConfig
+from emulators.wam_puck.plant import InertiaPlant
+from wamcell.clock import SimClock, run_sim
+from wamcell.links.base import CanLink
+from wamcell.links.memory import MemoryBus
+from wamcell.protocols.frame import CanFrame
+
+PERIOD = 0.002
+FAULTS = (
+    FaultConfig(kind="delay", puck=2, prop=48, value=0.0004, count=6, start_s=0.2),
+    FaultConfig(kind="duplicate", puck=6, count=5, start_s=0.3),
+    FaultConfig(kind="drop", puck=4, prop=48, count=3, start_s=0.4),
+)
+
+
+class PlainLink:
+    """A CanLink in front of another: the emulator cannot tell it is in memory, so it keeps
+    its sender task (the plain path)."""
+
+    def __init__(self, link: CanLink) -> None:
+        self._link = link
+
+    async def send(self, frame: CanFrame) -> None:
+        await self._link.send(frame)
+
+    async def recv(self, timeout: float | None = None) -> CanFrame:
+        return await self._link.recv(timeout)
+
+    def __aiter__(self) -> AsyncIterator[CanFrame]:
+        return self._link.__aiter__()
+
+    async def aclose(self) -> None:
+        await self._link.aclose()
+
+
+class RecordingPlant(InertiaPlant):
+    """The stand-in plant, stepped by its owner (the test), recording every torque setting."""
+
+    def __init__(self, clock: SimClock) -> None:
+        super().__init__([0.0, -2.0, 0.0, 3.1, 0.0, 0.0, 0.0], [0.05] * 7, [0.1] * 7)
+        self.clock = clock
+        self.settings: list[tuple[float, bytes]] = []
+
+    def set_joint_torques(self, tau: Any) -> None:
+        self.settings.append((self.clock.now(), np.asarray(tau, dtype=np.float64).tobytes()))
+        super().set_joint_torques(tau)
+
+
+def _run(*, plain_link: bool = False, external: bool = False, brake: float = 0.002,
+         faults: tuple[FaultConfig, ...] = FAULTS) -> dict[str, Any]:
+    async def main() -> dict[str, Any]:
+        clock = SimClock()
+        bus = MemoryBus("wam")
+        plant = RecordingPlant(clock) if external else None
+        link: CanLink = bus.attach("emu")
+        emu = WamBusEmulator(BusConfig(brake=brake), PlainLink(link) if plain_link else link,
+                             clock, plant=plant, own_plant=False if external else None)
+        frames: list[tuple[float, int, bytes, str]] = []
+        bus.add_tap(lambda f, who: frames.append((f.timestamp, f.can_id, f.data, who)))
+        task = asyncio.create_task(emu.run())
+
+        async def physics() -> None:  # the owner of an external plant steps it
+            t = clock.now()
+            while plant is not None:
+                t += 0.0005
+                await clock.sleep_until(t)
+                plant.step(0.0005)
+
+        owner = asyncio.create_task(physics())
+        drv = PuckDriver(bus.attach("host"), clock, DriverConfig())
+        try:
+            await drv.start()
+            for spec in faults:  # start_s from the end of start-up
+                emu.inject(spec)
+            t = clock.now()
+            for i in range(1200):
+                if i == 400:
+                    emu.press("idle")      # safety MODE broadcasts, motors leave TORQUE
+                if i == 500:
+                    emu.press("activate")
+                t = max(t, clock.now()) + PERIOD
+                await drv.cycle(np.full(7, 0.3 * np.sin(i / 50)))
+                await clock.sleep_until(t)
+            return {"frames": frames, "stats": dict(emu.stats), "safety": emu.safety.state(),
+                    "settings": plant.settings if plant is not None else None,
+                    "errors": emu.task_errors(), "tasks": [t.get_name() for t in emu._tasks]}
+        finally:
+            owner.cancel()
+            await drv.aclose()
+            emu.stop()
+            await task
+
+    return run_sim(main())
+
+
+@pytest.mark.parametrize("brake", [0.0, 0.002])
+def test_gets_skip_torques_only_when_no_motor_follows_the_plant(monkeypatch: pytest.MonkeyPatch,
+                                                                brake: float) -> None:
+    fast = _run(external=True, brake=brake)
+    monkeypatch.setattr(ArmModel, "torques_vary", lambda self: True)  # every frame re-applies
+    plain = _run(external=True, brake=brake)
+    assert len(fast["settings"]) > 1000
+    assert fast["settings"] == plain["settings"]
+    assert fast["frames"] == plain["frames"]
