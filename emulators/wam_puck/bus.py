@@ -5,8 +5,9 @@ a socketcand server's in-process attachment, a python-can link) and any
 :class:`~wamcell.clock.Clock`. Host frames are decoded once with the shared codec
 (:func:`wamcell.protocols.puck.parse_host_frame`) and handed to every puck that listens to
 the destination (its id, or a group in GRPA/B/C). Replies pass through the fault set, then
-the wire model, then a single sender task; the emulator's own frames are also "heard" by
-its own pucks (the safety puck overhears the position replies, as on a real bus).
+the wire model, then a single sender (a task; on an immediate in-memory link, loop callbacks
+at the same instants, :meth:`WamBusEmulator._emit_due`); the emulator's own frames are also
+"heard" by its own pucks (the safety puck overhears the position replies, as on a real bus).
 
 Malformed host frames are ignored and counted (``stats["bad_frames"]``): a puck's firmware
 discards what it cannot parse; nothing on the bus can crash the emulator.
@@ -42,6 +43,7 @@ from wamcell.clock import Clock, SimClock
 from wamcell.config import from_mapping
 from wamcell.errors import ConfigError, LinkError, ProtocolError
 from wamcell.links.base import CanLink
+from wamcell.links.memory import MemoryCanLink
 from wamcell.protocols.frame import CanFrame
 from wamcell.protocols.puck import GetRequest, SetRequest, TorqueCommand, make_set, parse_host_frame
 from wamcell.protocols.puck.ids import DEST_MASK, FROM_MASK, GROUP_FLAG, NODE_ID_BITS, Group, Node
@@ -92,6 +94,13 @@ class WamBusEmulator:
         self._heap: list[tuple[float, int, CanFrame]] = []
         self._seq = 0
         self._wakeup: asyncio.Future[None] | None = None
+        #: on an immediate in-memory link, paced replies go out from loop callbacks (no sender
+        #: task): the one pending pass (call_soon or the head's timer), and whether one runs
+        self._paced_link: MemoryCanLink | None = None
+        self._next: asyncio.Handle | None = None
+        self._next_soon = False
+        self._emitting = False
+        self._emit_error: LinkError | None = None
         self._handles: set[asyncio.TimerHandle] = set()
         self._tasks: list[asyncio.Task[None]] = []
         self._side_tasks: set[asyncio.Task[None]] = set()
@@ -174,8 +183,14 @@ class WamBusEmulator:
             self.inject(spec, t0=self._t0)
         self.safety.power_up()
         self._torques_changed()
-        self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
-                       asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
+        self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx")]
+        link = self.link
+        if self.cfg.timing.pace and isinstance(link, MemoryCanLink) and link.immediate:
+            self._paced_link = link
+            if self._heap:
+                self._kick()
+        else:
+            self._tasks.append(asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx"))
         if self.own_plant and self.cfg.physics_keep_up_s > 0:
             self._tasks.append(asyncio.create_task(self._keep_up(), name=f"{self.cfg.name}-physics"))
         try:
@@ -190,6 +205,11 @@ class WamBusEmulator:
         for h in self._handles:
             h.cancel()
         self._handles.clear()
+        self._paced_link = None
+        if self._next is not None:
+            self._next.cancel()
+            self._next = None
+        self._emit_error = None  # as a sender task's end goes with the task list below
         for t in self._tasks:
             t.cancel()
         for t in self._tasks:
@@ -263,11 +283,54 @@ class WamBusEmulator:
                 self.log(frame)
             self._overhear(frame)
 
+    def _kick(self) -> None:
+        """A frame was queued: the next pass runs on the next loop turn (as the sender task,
+        woken, would), replacing the head's timer, unless one is pending or running."""
+        if self._emitting or self._next_soon:
+            return
+        if self._next is not None:
+            self._next.cancel()
+        self._next = asyncio.get_running_loop().call_soon(self._emit_due)
+        self._next_soon = True
+
+    def _emit_due(self) -> None:
+        """One pass of :meth:`_sender` on an immediate link, as a loop callback: every frame
+        that is due goes out, then a loop timer waits for the next (the same ``now + (due -
+        now)`` instant the task's wait reckons, so frames keep their times to the bit)."""
+        self._next, self._next_soon = None, False
+        link = self._paced_link
+        if link is None:
+            return
+        self._emitting = True
+        try:
+            while self._heap:
+                due = self._heap[0][0]
+                now = self.now()
+                if due > now:
+                    self._next = asyncio.get_running_loop().call_later(due - now, self._emit_due)
+                    return
+                _, _, frame = heapq.heappop(self._heap)
+                if self.faults.active("bus_off", 0, self.now()) is not None:
+                    self.stats["bus_off_lost"] += 1
+                    continue
+                self.advance(self.now())
+                link.send_nowait(frame)
+                if self.log is not None:
+                    self.log(frame)
+                self._overhear(frame)
+        except LinkError as e:  # the link closed: the sender task would have ended with it
+            self._emit_error = e
+            self._paced_link = None
+        finally:
+            self._emitting = False
+
     def _queue(self, due: float, frame: CanFrame) -> None:
         self._seq += 1
         heapq.heappush(self._heap, (due, self._seq, frame))
         if self._wakeup is not None:
             _wake(self._wakeup)
+        elif self._paced_link is not None:
+            self._kick()
 
     # --- frames in ---------------------------------------------------------------------------
     def on_frame(self, frame: CanFrame) -> None:
@@ -437,7 +500,9 @@ class WamBusEmulator:
 
     def task_errors(self) -> list[BaseException]:
         """Exceptions that ended the emulator's tasks (a crash; should always be empty)."""
-        return [e for t in self._tasks if t.done() and not t.cancelled() and (e := t.exception()) is not None]
+        errors = [e for t in self._tasks
+                  if t.done() and not t.cancelled() and (e := t.exception()) is not None]
+        return errors if self._emit_error is None else [*errors, self._emit_error]
 
     def clear_faults(self, kind: str | None = None) -> int:
         return self.faults.clear(kind)

@@ -170,10 +170,26 @@ class MemoryCanLink:
     def __repr__(self) -> str:
         return f"<MemoryCanLink {self.bus.name}/{self.name}{' closed' if self.closed else ''}>"
 
+    @property
+    def immediate(self) -> bool:
+        """Whether a send delivers at once (no ``bit_rate`` wire model): then
+        :meth:`send_nowait` may be called from a plain callback, without a task."""
+        return self.bus.bit_rate is None
+
     async def send(self, frame: CanFrame) -> None:
         if self.closed:
             raise LinkClosed(f"{self.inbox.name}: link is closed")
         await self.bus._send(self, frame)
+
+    def send_nowait(self, frame: CanFrame) -> None:
+        """What ``await send(frame)`` does on an :attr:`immediate` bus, without a coroutine:
+        delivered to every other node and tap before it returns. ``LinkClosed`` if closed;
+        ``RuntimeError`` on a bus with a wire model (its sends wait for the wire)."""
+        if self.closed:
+            raise LinkClosed(f"{self.inbox.name}: link is closed")
+        if self.bus.bit_rate is not None:
+            raise RuntimeError(f"{self.inbox.name}: the bus models wire time; await send()")
+        self.bus._deliver(self, frame)
 
     async def recv(self, timeout: float | None = None) -> CanFrame:
         return await self.inbox.recv(timeout)

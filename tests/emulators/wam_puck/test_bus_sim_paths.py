@@ -116,6 +116,17 @@ def _run(*, plain_link: bool = False, external: bool = False, brake: float = 0.0
     return run_sim(main())
 
 
+def test_paced_replies_from_callbacks_are_the_sender_tasks() -> None:
+    fast, plain = _run(), _run(plain_link=True)
+    assert fast["stats"]["delayed"] and fast["stats"]["duplicated"] and fast["stats"]["dropped"]
+    assert fast["stats"]["broadcasts"] >= 2
+    assert fast["frames"] == plain["frames"]
+    assert fast["stats"] == plain["stats"] and fast["safety"] == plain["safety"]
+    assert fast["errors"] == plain["errors"] == []
+    assert not any(name.endswith("-tx") for name in fast["tasks"])
+    assert any(name.endswith("-tx") for name in plain["tasks"])
+
+
 @pytest.mark.parametrize("brake", [0.0, 0.002])
 def test_gets_skip_torques_only_when_no_motor_follows_the_plant(monkeypatch: pytest.MonkeyPatch,
                                                                 brake: float) -> None:
@@ -125,3 +136,25 @@ def test_gets_skip_torques_only_when_no_motor_follows_the_plant(monkeypatch: pyt
     assert len(fast["settings"]) > 1000
     assert fast["settings"] == plain["settings"]
     assert fast["frames"] == plain["frames"]
+
+
+def test_paced_replies_to_a_closed_link_end_the_run_quietly() -> None:
+    async def main() -> list[BaseException]:
+        bus = MemoryBus("wam")
+        link = bus.attach("emu")
+        emu = WamBusEmulator(BusConfig(), link, SimClock())
+        host = bus.attach("host")
+        loop = asyncio.get_running_loop()
+        errors: list[object] = []
+        loop.set_exception_handler(lambda lp, ctx: errors.append(ctx))
+        task = asyncio.create_task(emu.run())
+        await asyncio.sleep(0.01)
+        await host.send(CanFrame(0x001, b"\x05"))  # GET STAT of puck 1: a reply is queued
+        await asyncio.sleep(0)
+        await link.aclose()                           # before the reply's modelled time
+        await asyncio.wait_for(task, 1.0)             # the run ends with its link
+        await host.aclose()
+        assert errors == []
+        return emu.task_errors()
+
+    assert run_sim(main()) == []

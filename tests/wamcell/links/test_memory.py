@@ -274,3 +274,39 @@ async def test_fault_hook_drops_duplicates_and_corrupts() -> None:
     assert await puck.recv(0) == f(0x404, b"\x00")
     assert seen == ["463#01", "463#01", "463#FF", "404#00"]
     await bus.aclose()
+
+
+def test_send_nowait_is_send_on_an_immediate_bus() -> None:
+    def run(nowait: bool) -> list[tuple[str, int, bytes, float]]:
+        async def main() -> list[tuple[str, int, bytes, float]]:
+            bus = MemoryBus(fault=lambda fr, who: (fr, fr) if fr.can_id == 0x402 else (fr,))
+            a, b, c = bus.attach("a"), bus.attach("b"), bus.attach("c")
+            seen: list[tuple[str, int, bytes, float]] = []
+            bus.add_tap(lambda fr, who: seen.append((who, fr.can_id, fr.data, fr.timestamp)))
+            assert a.immediate
+            for i in range(6):
+                await asyncio.sleep(0.001)
+                if nowait:
+                    a.send_nowait(f(0x400 + i % 3, bytes([i])))
+                else:
+                    await a.send(f(0x400 + i % 3, bytes([i])))
+            for node in (b, c):
+                while (fr := node.inbox.recv_nowait()) is not None:
+                    seen.append((node.name, fr.can_id, fr.data, fr.timestamp))
+            assert a.inbox.recv_nowait() is None  # not its own frames
+            return seen
+        return run_sim(main())
+
+    assert run(nowait=True) == run(nowait=False)
+
+
+async def test_send_nowait_refuses_closed_links_and_wire_time() -> None:
+    bus = MemoryBus()
+    a = bus.attach("a")
+    await a.aclose()
+    with pytest.raises(LinkClosed):
+        a.send_nowait(f(0x400))
+    timed = MemoryBus(bit_rate=1e6).attach("t")
+    assert not timed.immediate
+    with pytest.raises(RuntimeError, match="wire time"):
+        timed.send_nowait(f(0x400))
