@@ -105,6 +105,7 @@ def instrument() -> None:
     from daemons.arm.control import ImpedanceLaw
     from daemons.arm.estimator import KalmanEstimator
     from daemons.arm.ring import ShmRingPort
+    from daemons.puck.client import PuckClient
     from daemons.puck.driver import PuckDriver
     from daemons.rail.driver import RailDriver
     from emulators import cell
@@ -130,6 +131,7 @@ def instrument() -> None:
         (cell.DirectRail, "exchange", "direct pucks/rail"),
         (WamBusEmulator, "on_frame", "puck emulator"),
         (WamBusEmulator, "_sender", "puck emulator"),
+        (WamBusEmulator, "_emit_due", "puck emulator"),
         (WamBusEmulator, "_receiver", "puck emulator"),
         (WamBusEmulator, "call_later", "puck emulator"),
         (device.Galil1816, "run", "galil emulator"),
@@ -140,6 +142,7 @@ def instrument() -> None:
         (memory.MemoryStream, "write", "links (memory bus/stream)"),
         (FrameInbox, "recv", "links (memory bus/stream)"),
         (PuckDriver, "cycle", "puck driver"),
+        (PuckClient, "_on_frame", "puck driver"),
         (DriverPucks, "read_positions", "puck driver"),
         (DriverPucks, "send_torques", "puck driver"),
         (RailDriver, "exchange", "rail driver"),

@@ -1,6 +1,7 @@
 """Request/reply plumbing over one CAN link: GET, SET, directed GET P, with reply matching.
 
-One receiver task reads the link. Replies are matched like libbarrett's per-id FIFOs, by
+One receiver task reads the link (on an in-memory link, a listener handles each frame as
+it is delivered). Replies are matched like libbarrett's per-id FIFOs, by
 (sender, property) in request order; the future is registered *before* the request is sent
 (STYLE 12). Frames nobody waits for are counted as ``stale`` (a late enumeration reply, a
 duplicate) and dropped -- unlike libbarrett they cannot poison the next request. The safety
@@ -17,6 +18,7 @@ from collections.abc import Callable
 from wamcell.clock import Clock
 from wamcell.errors import LinkClosed, LinkError, LinkTimeout, ProtocolError
 from wamcell.links.base import CanLink
+from wamcell.links.memory import MemoryCanLink
 from wamcell.protocols.frame import CanFrame
 from wamcell.protocols.puck import (
     SAFETY_BROADCAST_ID,
@@ -54,13 +56,26 @@ class PuckClient:
         self._waiters: dict[tuple[int, int], deque[asyncio.Future[int]]] = {}
         self._pos_waiters: dict[int, deque[asyncio.Future[int]]] = {}
         self._task: asyncio.Task[None] | None = None
+        self._listening = False
 
     # --- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
-        if self._task is None:
+        """Start receiving: a task reading the link, or on an in-memory link a listener that
+        handles each frame as it is delivered (the same handling at the same instant, without
+        a task woken per frame)."""
+        if self._task is not None or self._listening:
+            return
+        if isinstance(self.link, MemoryCanLink) and self.link.inbox.capacity is None:
+            self.link.listen(self._on_frame, self._ended)
+            self._listening = True
+        else:
             self._task = asyncio.create_task(self._receive(), name="puck-client-rx")
 
     async def aclose(self) -> None:
+        if self._listening:
+            assert isinstance(self.link, MemoryCanLink)
+            self.link.unlisten()
+            self._listening = False
         if self._task is not None:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
@@ -81,6 +96,10 @@ class PuckClient:
             self._fail(LinkClosed(f"{self.link!r}: closed"))
         except LinkError as e:
             self._fail(e)
+
+    def _ended(self, exc: LinkError) -> None:
+        """The listened link ended: what :meth:`_receive` makes of the end of its frames."""
+        self._fail(LinkClosed(f"{self.link!r}: closed") if isinstance(exc, LinkClosed) else exc)
 
     def _fail(self, exc: LinkError) -> None:
         self.failure = exc

@@ -12,6 +12,8 @@
 * Taps: ``bus.add_tap(fn)`` calls ``fn(frame, sender_name)`` for every frame at delivery, so a
   logger or an emulator's timing/fault model can observe all traffic (a frame a tap sees has
   its delivery timestamp). A plain observer link is just another ``attach()``.
+* Listeners: ``link.listen(on_frame, on_end)`` hands a node's frames to a plain function as
+  they are delivered (no task woken per frame); its reader is then that function.
 * Faults: ``MemoryBus(fault=fn)`` lets ``fn(frame, sender)`` drop, duplicate or corrupt
   each frame before anyone (taps included) sees it.
 * :func:`memory_stream_pair` -- two connected in-memory :class:`~wamcell.links.base.ByteStream`
@@ -24,7 +26,7 @@ import asyncio
 from collections.abc import AsyncIterator, Callable, Sequence
 
 from wamcell.clock import LoopTime
-from wamcell.errors import LinkClosed, LinkTimeout
+from wamcell.errors import LinkClosed, LinkError, LinkTimeout
 from wamcell.links.inbox import FrameInbox
 from wamcell.protocols.frame import CanFrame
 
@@ -146,7 +148,7 @@ class MemoryBus:
             stamped = sent.restamped(now)
             for node in self._nodes:
                 if node is not sender:
-                    node.inbox.push(stamped)
+                    node._push(stamped)
             for tap in list(self._taps):
                 tap(stamped, sender.name)
 
@@ -158,6 +160,9 @@ class MemoryCanLink:
         self.bus = bus
         self.name = name
         self.inbox = FrameInbox(f"{bus.name}/{name}", rx_capacity)
+        #: where a delivered frame goes: the inbox, or a listener (:meth:`listen`)
+        self._push: Callable[[CanFrame], None] = self.inbox.push
+        self._on_end: Callable[[LinkError], None] | None = None
 
     @property
     def closed(self) -> bool:
@@ -197,9 +202,34 @@ class MemoryCanLink:
     def __aiter__(self) -> AsyncIterator[CanFrame]:
         return self.inbox.iterate()
 
+    def listen(self, on_frame: Callable[[CanFrame], None], on_end: Callable[[LinkError], None]) -> None:
+        """Hand each frame to ``on_frame`` as it is delivered -- in the sender's call, at the
+        same instant, no task woken -- instead of queueing it for ``recv``/``async for``
+        (frames queued already go first, in order). ``on_end(exc)`` once when the link closes.
+        ``on_frame`` must not raise (it runs inside another node's send) nor send on this bus.
+        :meth:`unlisten` goes back to queueing. ``LinkClosed`` if closed; ``ValueError`` on a
+        node with an ``rx_capacity`` (its reader falling behind drops frames: a listener
+        never falls behind, so it would not)."""
+        if self.closed:
+            raise LinkClosed(f"{self.inbox.name}: link is closed")
+        if self.inbox.capacity is not None:
+            raise ValueError(f"{self.inbox.name}: a node with an rx_capacity is read, not listened to")
+        while (frame := self.inbox.recv_nowait()) is not None:
+            on_frame(frame)
+        self._push, self._on_end = on_frame, on_end
+
+    def unlisten(self) -> None:
+        """Queue delivered frames again (after :meth:`listen`)."""
+        self._push, self._on_end = self.inbox.push, None
+
     async def aclose(self) -> None:
         self.bus._detach(self)
-        self.inbox.shut(LinkClosed(f"{self.inbox.name}: link is closed"))
+        exc = LinkClosed(f"{self.inbox.name}: link is closed")
+        self.inbox.shut(exc)
+        on_end = self._on_end
+        self.unlisten()
+        if on_end is not None:
+            on_end(exc)
 
 
 # --------------------------------------------------------------------------- byte streams

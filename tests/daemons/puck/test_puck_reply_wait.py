@@ -1,10 +1,16 @@
-"""The cycle's reply wait on simulated time (one future and a loop timer, no task per cycle)
-against the plain wait (the clock's own ``sleep_until`` in a task), bit for bit: the same
-frames at the same instants, the same latencies and counts, timeouts at the same deadline."""
+"""The driver's cheap paths on simulated time against its plain paths, bit for bit (the same
+frames at the same instants, the same latencies and counts, timeouts at the same deadline):
+
+* the cycle's reply wait (one future and a loop timer, no task per cycle) against the clock's
+  own ``sleep_until`` in a task;
+* the client listening to an in-memory link (each frame handled as it is delivered) against
+  its receiver task reading the link; and the link's end seen the same way by both.
+"""
 
 from __future__ import annotations
 
 import asyncio
+from collections.abc import AsyncIterator
 from typing import Any
 
 import numpy as np
@@ -14,7 +20,10 @@ from daemons.puck import DriverConfig, PuckDriver
 from emulators.wam_puck.bus import WamBusEmulator
 from emulators.wam_puck.config import BusConfig, FaultConfig
 from wamcell.clock import SimClock, run_sim
+from wamcell.errors import LinkClosed
+from wamcell.links.base import CanLink
 from wamcell.links.memory import MemoryBus
+from wamcell.protocols.frame import CanFrame
 
 
 class PlainClock:
@@ -31,6 +40,28 @@ class PlainClock:
         await self._clock.sleep_until(t)
 
 
+class PlainLink:
+    """A CanLink in front of an in-memory one: the client cannot listen, it reads (a task)."""
+
+    def __init__(self, link: CanLink) -> None:
+        self._link = link
+
+    async def send(self, frame: CanFrame) -> None:
+        await self._link.send(frame)
+
+    async def recv(self, timeout: float | None = None) -> CanFrame:
+        return await self._link.recv(timeout)
+
+    def __aiter__(self) -> AsyncIterator[CanFrame]:
+        return self._link.__aiter__()
+
+    async def aclose(self) -> None:
+        await self._link.aclose()
+
+    def __repr__(self) -> str:
+        return repr(self._link)
+
+
 FAULTS = [  # after start-up, a late, a lost, a doubled and a bad reply: cycles that end on the timeout
     FaultConfig(kind="delay", puck=2, prop=48, value=0.003, count=3, start_s=0.2),
     FaultConfig(kind="drop", puck=5, prop=48, count=4, start_s=0.3),
@@ -39,7 +70,7 @@ FAULTS = [  # after start-up, a late, a lost, a doubled and a bad reply: cycles 
 ]
 
 
-def _trace(plain: bool) -> dict[str, Any]:
+def _trace(plain: bool = False, plain_link: bool = False) -> dict[str, Any]:
     async def main() -> dict[str, Any]:
         clock = SimClock()
         bus = MemoryBus("wam")
@@ -47,7 +78,9 @@ def _trace(plain: bool) -> dict[str, Any]:
         frames: list[tuple[float, int, bytes, str]] = []
         bus.add_tap(lambda f, who: frames.append((f.timestamp, f.can_id, f.data, who)))
         task = asyncio.create_task(emu.run())
-        drv = PuckDriver(bus.attach("host"), PlainClock(clock) if plain else clock, DriverConfig())
+        host: CanLink = bus.attach("host")
+        drv = PuckDriver(PlainLink(host) if plain_link else host, PlainClock(clock) if plain else clock,
+                         DriverConfig())
         created: list[str] = []
         loop = asyncio.get_running_loop()
         loop.set_task_factory(lambda lp, coro, **kw: (created.append(coro.__qualname__),  # type: ignore[func-returns-value]
@@ -87,3 +120,38 @@ def test_the_sim_wait_is_the_plain_wait() -> None:
     # the plain wait runs the clock's sleep in a task each cycle; the sim wait none
     assert plain["created"].count("PuckDriver._time_out") == 800
     assert "PuckDriver._time_out" not in fast["created"]
+
+
+def test_the_listening_client_is_the_reading_client() -> None:
+    fast, plain = _trace(), _trace(plain_link=True)
+    assert fast["missed"] > 0 and fast["dup"] > 0 and fast["stale"] > 0
+    for key in ("frames", "ends", "latencies", "q", "missed", "dup", "missing", "stale"):
+        assert fast[key] == plain[key], key
+    assert "PuckClient._receive" not in fast["created"]
+
+
+def test_the_end_of_the_link_fails_a_listening_client_as_a_reading_one() -> None:
+    def run(plain_link: bool) -> tuple[str, str]:
+        async def main() -> tuple[str, str]:
+            bus = MemoryBus("wam")
+            emu = WamBusEmulator(BusConfig(), bus.attach("emu"), SimClock())
+            task = asyncio.create_task(emu.run())
+            host = bus.attach("host")
+            drv = PuckDriver(PlainLink(host) if plain_link else host, SimClock(), DriverConfig())
+            drv.client.start()
+            pending = asyncio.ensure_future(drv.client.get(30, "STAT", timeout=1.0))  # nobody there
+            await asyncio.sleep(0.01)
+            await host.aclose()
+            try:
+                await pending
+            except LinkClosed as e:
+                got = str(e)
+            await asyncio.sleep(0)
+            failure = str(drv.client.failure)
+            await drv.aclose()
+            emu.stop()
+            await task
+            return got, failure
+        return run_sim(main())
+
+    assert run(plain_link=False) == run(plain_link=True)

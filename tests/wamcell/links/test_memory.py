@@ -310,3 +310,29 @@ async def test_send_nowait_refuses_closed_links_and_wire_time() -> None:
     assert not timed.immediate
     with pytest.raises(RuntimeError, match="wire time"):
         timed.send_nowait(f(0x400))
+
+
+async def test_a_listener_gets_every_frame_as_it_is_delivered() -> None:
+    bus = MemoryBus()
+    a, b = bus.attach("a"), bus.attach("b")
+    await a.send(f(0x401, b"\x01"))  # queued before b listens: handed over first
+    got: list[tuple[int, bytes]] = []
+    ends: list[Exception] = []
+    b.listen(lambda fr: got.append((fr.can_id, fr.data)), ends.append)
+    await a.send(f(0x402, b"\x02"))
+    a.send_nowait(f(0x403))
+    assert got == [(0x401, b"\x01"), (0x402, b"\x02"), (0x403, b"")]  # in the sender's call
+    assert b.inbox.recv_nowait() is None
+    b.unlisten()  # back to queueing
+    await a.send(f(0x404))
+    assert got[-1] == (0x403, b"") and (await b.recv(timeout=1)).can_id == 0x404
+    b.listen(lambda fr: got.append((fr.can_id, fr.data)), ends.append)
+    await b.aclose()
+    assert len(ends) == 1 and isinstance(ends[0], LinkClosed)
+    await a.send(f(0x405))  # a closed node is off the bus
+    assert got[-1] == (0x403, b"")
+    with pytest.raises(LinkClosed):
+        b.listen(got.append, ends.append)  # type: ignore[arg-type]
+    bounded = bus.attach("c", rx_capacity=4)
+    with pytest.raises(ValueError, match="rx_capacity"):
+        bounded.listen(got.append, ends.append)  # type: ignore[arg-type]
