@@ -272,13 +272,19 @@ class WamBusEmulator:
 
     async def _send_now(self) -> None:
         """Unpaced: the replies a request made go out at once, from the receiving task, as one
-        burst (no hop through the sender task; the wire model has still reckoned their times)."""
+        burst (no hop through the sender task; the wire model has still reckoned their times).
+        On an immediate in-memory link (a served bus) each is delivered without a coroutine."""
+        link = self.link
+        nowait = link.send_nowait if isinstance(link, MemoryCanLink) and link.immediate else None
         while self._heap:
             _, _, frame = heapq.heappop(self._heap)
             if self.faults.active("bus_off", 0, self.now()) is not None:
                 self.stats["bus_off_lost"] += 1
                 continue
-            await self.link.send(frame)
+            if nowait is not None:
+                nowait(frame)
+            else:
+                await link.send(frame)
             if self.log is not None:
                 self.log(frame)
             self._overhear(frame)

@@ -3,7 +3,8 @@
 * Paced replies on an immediate in-memory link go out from loop callbacks (no sender task):
   against the sender task (the same emulator behind a link that is not a MemoryCanLink),
   every frame on the bus at the same instant in the same order, with faults that reorder,
-  double and drop replies and with the safety puck's broadcasts.
+  double and drop replies and with the safety puck's broadcasts; unpaced bursts delivered
+  without a coroutine per frame against awaited sends, likewise.
 * A GET re-applies the motor torques only when a motor's torque follows the plant's state:
   against re-applying on every frame, the same torques reach the external plant at the same
   instants (braking in IDLE, servoing, commanded torque).
@@ -21,7 +22,7 @@ import pytest
 from daemons.puck import DriverConfig, PuckDriver
 from emulators.wam_puck.arm import ArmModel
 from emulators.wam_puck.bus import WamBusEmulator
-from emulators.wam_puck.config import BusConfig, FaultConfig
+from emulators.wam_puck.config import BusConfig, FaultConfig, TimingConfig
 from emulators.wam_puck.plant import InertiaPlant
 from wamcell.clock import SimClock, run_sim
 from wamcell.links.base import CanLink
@@ -70,14 +71,15 @@ class RecordingPlant(InertiaPlant):
 
 
 def _run(*, plain_link: bool = False, external: bool = False, brake: float = 0.002,
-         faults: tuple[FaultConfig, ...] = FAULTS) -> dict[str, Any]:
+         faults: tuple[FaultConfig, ...] = FAULTS, pace: bool = True) -> dict[str, Any]:
     async def main() -> dict[str, Any]:
         clock = SimClock()
         bus = MemoryBus("wam")
         plant = RecordingPlant(clock) if external else None
         link: CanLink = bus.attach("emu")
-        emu = WamBusEmulator(BusConfig(brake=brake), PlainLink(link) if plain_link else link,
-                             clock, plant=plant, own_plant=False if external else None)
+        cfg = BusConfig(brake=brake, timing=TimingConfig(pace=pace))
+        emu = WamBusEmulator(cfg, PlainLink(link) if plain_link else link, clock, plant=plant,
+                             own_plant=False if external else None)
         frames: list[tuple[float, int, bytes, str]] = []
         bus.add_tap(lambda f, who: frames.append((f.timestamp, f.can_id, f.data, who)))
         task = asyncio.create_task(emu.run())
@@ -125,6 +127,13 @@ def test_paced_replies_from_callbacks_are_the_sender_tasks() -> None:
     assert fast["errors"] == plain["errors"] == []
     assert not any(name.endswith("-tx") for name in fast["tasks"])
     assert any(name.endswith("-tx") for name in plain["tasks"])
+
+
+def test_unpaced_bursts_without_coroutines_are_the_awaited_ones() -> None:
+    fast, plain = _run(pace=False), _run(plain_link=True, pace=False)
+    assert fast["stats"]["duplicated"] and fast["stats"]["dropped"] and fast["stats"]["broadcasts"] >= 2
+    assert fast["frames"] == plain["frames"]
+    assert fast["stats"] == plain["stats"] and fast["safety"] == plain["safety"]
 
 
 @pytest.mark.parametrize("brake", [0.0, 0.002])
