@@ -23,6 +23,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import heapq
+from collections import deque
 from collections.abc import Callable, Coroutine, Mapping
 from typing import Any
 
@@ -101,6 +102,9 @@ class WamBusEmulator:
         self._next_soon = False
         self._emitting = False
         self._emit_error: LinkError | None = None
+        #: host frames the listener heard, handled on the next loop turn (as the receiver
+        #: task, woken by the first of them, would)
+        self._heard_frames: deque[CanFrame] = deque()
         self._handles: set[asyncio.TimerHandle] = set()
         self._tasks: list[asyncio.Task[None]] = []
         self._side_tasks: set[asyncio.Task[None]] = set()
@@ -183,14 +187,16 @@ class WamBusEmulator:
             self.inject(spec, t0=self._t0)
         self.safety.power_up()
         self._torques_changed()
-        self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx")]
         link = self.link
         if self.cfg.timing.pace and isinstance(link, MemoryCanLink) and link.immediate:
+            # no tasks: host frames heard by a listener, replies sent from loop callbacks
             self._paced_link = link
+            link.listen(self._heard, self._link_ended)
             if self._heap:
                 self._kick()
         else:
-            self._tasks.append(asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx"))
+            self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
+                           asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
         if self.own_plant and self.cfg.physics_keep_up_s > 0:
             self._tasks.append(asyncio.create_task(self._keep_up(), name=f"{self.cfg.name}-physics"))
         try:
@@ -205,7 +211,10 @@ class WamBusEmulator:
         for h in self._handles:
             h.cancel()
         self._handles.clear()
-        self._paced_link = None
+        if self._paced_link is not None:
+            self._paced_link.unlisten()
+            self._paced_link = None
+        self._heard_frames.clear()  # as frames left in a cancelled receiver's inbox
         if self._next is not None:
             self._next.cancel()
             self._next = None
@@ -228,6 +237,29 @@ class WamBusEmulator:
             pass
         finally:
             self._stopped.set()
+
+    def _heard(self, frame: CanFrame) -> None:
+        """A host frame delivered to the listened link: queued, and the first of a batch
+        schedules their handling for the next loop turn -- the turn the receiver task's wake-up
+        would take, at the same place in the loop's queue (so results stay bit-identical:
+        handling them inside the sender's call changed the insertion)."""
+        frames = self._heard_frames
+        frames.append(frame)
+        if len(frames) == 1:
+            asyncio.get_running_loop().call_soon(self._handle_heard)
+
+    def _handle_heard(self) -> None:
+        frames = self._heard_frames
+        while frames and self._paced_link is not None:
+            self.on_frame(frames[0])
+            frames.popleft()
+
+    def _link_ended(self, exc: LinkError) -> None:
+        """The listened link closed: queued frames are dropped and the run ends, as the
+        receiver task's does on its next turn."""
+        self._paced_link = None
+        self._heard_frames.clear()
+        asyncio.get_running_loop().call_soon(self._stopped.set)
 
     async def _keep_up(self) -> None:
         """Advance the owned plant between bus events (``physics_keep_up_s``); the fixed step

@@ -1,6 +1,7 @@
 """The puck emulator's cheap paths give what its plain paths give, bit for bit.
 
-* Paced replies on an immediate in-memory link go out from loop callbacks (no sender task):
+* Paced replies on an immediate in-memory link go out from loop callbacks and host frames
+  are heard by a listener (no sender or receiver task):
   against the sender task (the same emulator behind a link that is not a MemoryCanLink),
   every frame on the bus at the same instant in the same order, with faults that reorder,
   double and drop replies and with the safety puck's broadcasts; unpaced bursts delivered
@@ -125,8 +126,34 @@ def test_paced_replies_from_callbacks_are_the_sender_tasks() -> None:
     assert fast["frames"] == plain["frames"]
     assert fast["stats"] == plain["stats"] and fast["safety"] == plain["safety"]
     assert fast["errors"] == plain["errors"] == []
-    assert not any(name.endswith("-tx") for name in fast["tasks"])
+    assert not any(name.endswith(("-tx", "-rx")) for name in fast["tasks"])
     assert any(name.endswith("-tx") for name in plain["tasks"])
+
+
+@pytest.mark.parametrize("plain_link", [False, True])
+def test_host_frames_are_handled_on_the_next_loop_turn(plain_link: bool) -> None:
+    """The listener keeps the receiver task's timing: a host frame is handled on the loop turn
+    after the send (handling it inside the send reorders a simulated instant), and the frames
+    of one turn together, in order."""
+    async def main() -> list[int]:
+        bus = MemoryBus("wam")
+        link: CanLink = bus.attach("emu")
+        emu = WamBusEmulator(BusConfig(), PlainLink(link) if plain_link else link, SimClock())
+        task = asyncio.create_task(emu.run())
+        host = bus.attach("host")
+        await asyncio.sleep(0.01)
+        seen = [emu.stats["host_frames"]]
+        for _ in range(3):
+            await host.send(CanFrame(0x001, b"\x05"))  # GET STAT of puck 1
+        seen.append(emu.stats["host_frames"])
+        await asyncio.sleep(0)
+        seen.append(emu.stats["host_frames"])
+        emu.stop()
+        await task
+        await host.aclose()
+        return seen
+
+    assert run_sim(main()) == [0, 0, 3]
 
 
 def test_unpaced_bursts_without_coroutines_are_the_awaited_ones() -> None:
