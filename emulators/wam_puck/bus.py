@@ -5,8 +5,9 @@ a socketcand server's in-process attachment, a python-can link) and any
 :class:`~wamcell.clock.Clock`. Host frames are decoded once with the shared codec
 (:func:`wamcell.protocols.puck.parse_host_frame`) and handed to every puck that listens to
 the destination (its id, or a group in GRPA/B/C). Replies pass through the fault set, then
-the wire model, then a single sender task; the emulator's own frames are also "heard" by
-its own pucks (the safety puck overhears the position replies, as on a real bus).
+the wire model, then a single sender (a task; on an immediate in-memory link, loop callbacks
+at the same instants, :meth:`WamBusEmulator._emit_due`); the emulator's own frames are also
+"heard" by its own pucks (the safety puck overhears the position replies, as on a real bus).
 
 Malformed host frames are ignored and counted (``stats["bad_frames"]``): a puck's firmware
 discards what it cannot parse; nothing on the bus can crash the emulator.
@@ -22,6 +23,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import heapq
+from collections import deque
 from collections.abc import Callable, Coroutine, Mapping
 from typing import Any
 
@@ -42,6 +44,7 @@ from wamcell.clock import Clock, SimClock
 from wamcell.config import from_mapping
 from wamcell.errors import ConfigError, LinkError, ProtocolError
 from wamcell.links.base import CanLink
+from wamcell.links.memory import MemoryCanLink
 from wamcell.protocols.frame import CanFrame
 from wamcell.protocols.puck import GetRequest, SetRequest, TorqueCommand, make_set, parse_host_frame
 from wamcell.protocols.puck.ids import DEST_MASK, FROM_MASK, GROUP_FLAG, NODE_ID_BITS, Group, Node
@@ -92,6 +95,16 @@ class WamBusEmulator:
         self._heap: list[tuple[float, int, CanFrame]] = []
         self._seq = 0
         self._wakeup: asyncio.Future[None] | None = None
+        #: on an immediate in-memory link, paced replies go out from loop callbacks (no sender
+        #: task): the one pending pass (call_soon or the head's timer), and whether one runs
+        self._paced_link: MemoryCanLink | None = None
+        self._next: asyncio.Handle | None = None
+        self._next_soon = False
+        self._emitting = False
+        self._emit_error: LinkError | None = None
+        #: host frames the listener heard, handled on the next loop turn (as the receiver
+        #: task, woken by the first of them, would)
+        self._heard_frames: deque[CanFrame] = deque()
         self._handles: set[asyncio.TimerHandle] = set()
         self._tasks: list[asyncio.Task[None]] = []
         self._side_tasks: set[asyncio.Task[None]] = set()
@@ -174,8 +187,16 @@ class WamBusEmulator:
             self.inject(spec, t0=self._t0)
         self.safety.power_up()
         self._torques_changed()
-        self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
-                       asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
+        link = self.link
+        if self.cfg.timing.pace and isinstance(link, MemoryCanLink) and link.immediate:
+            # no tasks: host frames heard by a listener, replies sent from loop callbacks
+            self._paced_link = link
+            link.listen(self._heard, self._link_ended)
+            if self._heap:
+                self._kick()
+        else:
+            self._tasks = [asyncio.create_task(self._receiver(), name=f"{self.cfg.name}-rx"),
+                           asyncio.create_task(self._sender(), name=f"{self.cfg.name}-tx")]
         if self.own_plant and self.cfg.physics_keep_up_s > 0:
             self._tasks.append(asyncio.create_task(self._keep_up(), name=f"{self.cfg.name}-physics"))
         try:
@@ -190,6 +211,14 @@ class WamBusEmulator:
         for h in self._handles:
             h.cancel()
         self._handles.clear()
+        if self._paced_link is not None:
+            self._paced_link.unlisten()
+            self._paced_link = None
+        self._heard_frames.clear()  # as frames left in a cancelled receiver's inbox
+        if self._next is not None:
+            self._next.cancel()
+            self._next = None
+        self._emit_error = None  # as a sender task's end goes with the task list below
         for t in self._tasks:
             t.cancel()
         for t in self._tasks:
@@ -208,6 +237,29 @@ class WamBusEmulator:
             pass
         finally:
             self._stopped.set()
+
+    def _heard(self, frame: CanFrame) -> None:
+        """A host frame delivered to the listened link: queued, and the first of a batch
+        schedules their handling for the next loop turn -- the turn the receiver task's wake-up
+        would take, at the same place in the loop's queue (so results stay bit-identical:
+        handling them inside the sender's call changed the insertion)."""
+        frames = self._heard_frames
+        frames.append(frame)
+        if len(frames) == 1:
+            asyncio.get_running_loop().call_soon(self._handle_heard)
+
+    def _handle_heard(self) -> None:
+        frames = self._heard_frames
+        while frames and self._paced_link is not None:
+            self.on_frame(frames[0])
+            frames.popleft()
+
+    def _link_ended(self, exc: LinkError) -> None:
+        """The listened link closed: queued frames are dropped and the run ends, as the
+        receiver task's does on its next turn."""
+        self._paced_link = None
+        self._heard_frames.clear()
+        asyncio.get_running_loop().call_soon(self._stopped.set)
 
     async def _keep_up(self) -> None:
         """Advance the owned plant between bus events (``physics_keep_up_s``); the fixed step
@@ -252,22 +304,71 @@ class WamBusEmulator:
 
     async def _send_now(self) -> None:
         """Unpaced: the replies a request made go out at once, from the receiving task, as one
-        burst (no hop through the sender task; the wire model has still reckoned their times)."""
+        burst (no hop through the sender task; the wire model has still reckoned their times).
+        On an immediate in-memory link (a served bus) each is delivered without a coroutine."""
+        link = self.link
+        nowait = link.send_nowait if isinstance(link, MemoryCanLink) and link.immediate else None
         while self._heap:
             _, _, frame = heapq.heappop(self._heap)
             if self.faults.active("bus_off", 0, self.now()) is not None:
                 self.stats["bus_off_lost"] += 1
                 continue
-            await self.link.send(frame)
+            if nowait is not None:
+                nowait(frame)
+            else:
+                await link.send(frame)
             if self.log is not None:
                 self.log(frame)
             self._overhear(frame)
+
+    def _kick(self) -> None:
+        """A frame was queued: the next pass runs on the next loop turn (as the sender task,
+        woken, would), replacing the head's timer, unless one is pending or running."""
+        if self._emitting or self._next_soon:
+            return
+        if self._next is not None:
+            self._next.cancel()
+        self._next = asyncio.get_running_loop().call_soon(self._emit_due)
+        self._next_soon = True
+
+    def _emit_due(self) -> None:
+        """One pass of :meth:`_sender` on an immediate link, as a loop callback: every frame
+        that is due goes out, then a loop timer waits for the next (the same ``now + (due -
+        now)`` instant the task's wait reckons, so frames keep their times to the bit)."""
+        self._next, self._next_soon = None, False
+        link = self._paced_link
+        if link is None:
+            return
+        self._emitting = True
+        try:
+            while self._heap:
+                due = self._heap[0][0]
+                now = self.now()
+                if due > now:
+                    self._next = asyncio.get_running_loop().call_later(due - now, self._emit_due)
+                    return
+                _, _, frame = heapq.heappop(self._heap)
+                if self.faults.active("bus_off", 0, self.now()) is not None:
+                    self.stats["bus_off_lost"] += 1
+                    continue
+                self.advance(self.now())
+                link.send_nowait(frame)
+                if self.log is not None:
+                    self.log(frame)
+                self._overhear(frame)
+        except LinkError as e:  # the link closed: the sender task would have ended with it
+            self._emit_error = e
+            self._paced_link = None
+        finally:
+            self._emitting = False
 
     def _queue(self, due: float, frame: CanFrame) -> None:
         self._seq += 1
         heapq.heappush(self._heap, (due, self._seq, frame))
         if self._wakeup is not None:
             _wake(self._wakeup)
+        elif self._paced_link is not None:
+            self._kick()
 
     # --- frames in ---------------------------------------------------------------------------
     def on_frame(self, frame: CanFrame) -> None:
@@ -318,6 +419,10 @@ class WamBusEmulator:
                 if not req.group or d.obeys_groups:
                     replies += d.on_get(req.prop_id)
             self._send_replies(replies, now)
+            # a GET changes no puck's mode or command: only torques that follow the plant's
+            # state can differ from what the last event applied (most frames of a cycle)
+            if not self.arm.torques_vary():
+                return
         self._torques_changed()
 
     def _send_replies(self, replies: list[CanFrame], now: float) -> None:
@@ -433,7 +538,9 @@ class WamBusEmulator:
 
     def task_errors(self) -> list[BaseException]:
         """Exceptions that ended the emulator's tasks (a crash; should always be empty)."""
-        return [e for t in self._tasks if t.done() and not t.cancelled() and (e := t.exception()) is not None]
+        errors = [e for t in self._tasks
+                  if t.done() and not t.cancelled() and (e := t.exception()) is not None]
+        return errors if self._emit_error is None else [*errors, self._emit_error]
 
     def clear_faults(self, kind: str | None = None) -> int:
         return self.faults.clear(kind)

@@ -311,3 +311,65 @@ async def test_fault_hook_drops_duplicates_and_corrupts() -> None:
     assert await puck.recv(0) == f(0x404, b"\x00")
     assert seen == ["463#01", "463#01", "463#FF", "404#00"]
     await bus.aclose()
+
+
+def test_send_nowait_is_send_on_an_immediate_bus() -> None:
+    def run(nowait: bool) -> list[tuple[str, int, bytes, float]]:
+        async def main() -> list[tuple[str, int, bytes, float]]:
+            bus = MemoryBus(fault=lambda fr, who: (fr, fr) if fr.can_id == 0x402 else (fr,))
+            a, b, c = bus.attach("a"), bus.attach("b"), bus.attach("c")
+            seen: list[tuple[str, int, bytes, float]] = []
+            bus.add_tap(lambda fr, who: seen.append((who, fr.can_id, fr.data, fr.timestamp)))
+            assert a.immediate
+            for i in range(6):
+                await asyncio.sleep(0.001)
+                if nowait:
+                    a.send_nowait(f(0x400 + i % 3, bytes([i])))
+                else:
+                    await a.send(f(0x400 + i % 3, bytes([i])))
+            for node in (b, c):
+                while (fr := node.inbox.recv_nowait()) is not None:
+                    seen.append((node.name, fr.can_id, fr.data, fr.timestamp))
+            assert a.inbox.recv_nowait() is None  # not its own frames
+            return seen
+        return run_sim(main())
+
+    assert run(nowait=True) == run(nowait=False)
+
+
+async def test_send_nowait_refuses_closed_links_and_wire_time() -> None:
+    bus = MemoryBus()
+    a = bus.attach("a")
+    await a.aclose()
+    with pytest.raises(LinkClosed):
+        a.send_nowait(f(0x400))
+    timed = MemoryBus(bit_rate=1e6).attach("t")
+    assert not timed.immediate
+    with pytest.raises(RuntimeError, match="wire time"):
+        timed.send_nowait(f(0x400))
+
+
+async def test_a_listener_gets_every_frame_as_it_is_delivered() -> None:
+    bus = MemoryBus()
+    a, b = bus.attach("a"), bus.attach("b")
+    await a.send(f(0x401, b"\x01"))  # queued before b listens: handed over first
+    got: list[tuple[int, bytes]] = []
+    ends: list[Exception] = []
+    b.listen(lambda fr: got.append((fr.can_id, fr.data)), ends.append)
+    await a.send(f(0x402, b"\x02"))
+    a.send_nowait(f(0x403))
+    assert got == [(0x401, b"\x01"), (0x402, b"\x02"), (0x403, b"")]  # in the sender's call
+    assert b.inbox.recv_nowait() is None
+    b.unlisten()  # back to queueing
+    await a.send(f(0x404))
+    assert got[-1] == (0x403, b"") and (await b.recv(timeout=1)).can_id == 0x404
+    b.listen(lambda fr: got.append((fr.can_id, fr.data)), ends.append)
+    await b.aclose()
+    assert len(ends) == 1 and isinstance(ends[0], LinkClosed)
+    await a.send(f(0x405))  # a closed node is off the bus
+    assert got[-1] == (0x403, b"")
+    with pytest.raises(LinkClosed):
+        b.listen(got.append, ends.append)  # type: ignore[arg-type]
+    bounded = bus.attach("c", rx_capacity=4)
+    with pytest.raises(ValueError, match="rx_capacity"):
+        bounded.listen(got.append, ends.append)  # type: ignore[arg-type]
