@@ -35,8 +35,15 @@ def format_candump_lines(frames: Iterable[CanFrame], channel: str = "can0") -> s
     """The ``candump -L`` lines of ``frames``, each ended by a newline: the text of
     ``format_candump(f, channel) + "\n"`` for each, joined (the frame's cansend form,
     ``CanFrame.__str__``, written out here so a log's many lines take one pass)."""
-    return "".join([f"({f.timestamp:.6f}) {channel} {f.can_id:03X}#{f.data.hex().upper()}\n"
-                    for f in frames])
+    frames = list(frames)
+    return _lines([f.timestamp for f in frames], [f.can_id for f in frames], [f.data for f in frames],
+                  channel)
+
+
+def _lines(stamps: list[float], ids: list[int], datas: list[bytes], channel: str) -> str:
+    """:func:`format_candump_lines` of frames given as their fields (timestamp s, id, data)."""
+    return "".join([f"({t:.6f}) {channel} {i:03X}#{d.hex().upper()}\n"
+                    for t, i, d in zip(stamps, ids, datas, strict=True)])
 
 
 def parse_candump(line: str) -> tuple[CanFrame, str]:
@@ -103,7 +110,10 @@ def iter_candump(lines: Iterable[str]) -> Iterator[tuple[CanFrame, str]]:
 class CandumpWriter:
     """Append frames to a candump log file.
 
-    Frames are kept (they are frozen values) and formatted ``batch`` at a time
+    Frames are kept as their fields -- timestamp, id, data: floats, ints and bytes, which the
+    garbage collector does not track, so a batch waiting to be written adds nothing for it to
+    count or traverse (keeping the frame objects themselves took a sim run from 13 to ~150
+    young collections and added a full one of 25-55 ms) -- and formatted ``batch`` at a time
     (:func:`format_candump_lines`) into a 64 KiB buffer that reaches the OS on
     ``flush``/``aclose`` or when it fills -- a page-cache write of microseconds, so this stays
     on the loop thread: handing it to an executor thread would make simulated-time runs
@@ -120,23 +130,28 @@ class CandumpWriter:
         self.channel = channel
         self.count = 0
         self.batch = batch
-        self._kept: list[CanFrame] = []
+        self._stamps: list[float] = []
+        self._ids: list[int] = []
+        self._datas: list[bytes] = []
         self._file: io.TextIOWrapper | None = open(  # noqa: SIM115 - closed in aclose
             self.path, "a" if append else "w", encoding="ascii", buffering=1 << 16)
 
     def write_nowait(self, frame: CanFrame) -> None:
         if self._file is None:
             raise LinkClosed(f"{self.path}: candump writer is closed")
-        kept = self._kept
-        kept.append(frame)
+        stamps = self._stamps
+        stamps.append(frame.timestamp)
+        self._ids.append(frame.can_id)
+        self._datas.append(frame.data)
         self.count += 1
-        if len(kept) >= self.batch:
+        if len(stamps) >= self.batch:
             self._format()
 
     def _format(self) -> None:
-        kept, self._kept = self._kept, []
-        if kept and self._file is not None:
-            self._file.write(format_candump_lines(kept, self.channel))
+        stamps, ids, datas = self._stamps, self._ids, self._datas
+        self._stamps, self._ids, self._datas = [], [], []
+        if stamps and self._file is not None:
+            self._file.write(_lines(stamps, ids, datas, self.channel))
 
     def tap(self, frame: CanFrame, sender: str = "") -> None:
         self.write_nowait(frame)

@@ -143,3 +143,25 @@ def test_writer_dropped_unclosed_keeps_its_lines(tmp_path: pathlib.Path) -> None
 def test_writer_batch_must_be_positive(tmp_path: pathlib.Path) -> None:
     with pytest.raises(ValueError, match="batch"):
         CandumpWriter(tmp_path / "x.log", batch=0)
+
+
+async def test_a_waiting_batch_gives_the_garbage_collector_nothing_to_count(tmp_path: pathlib.Path) -> None:
+    """Frames made and dropped as a bus does (one per delivery): a batch that waits to be
+    written must not keep them alive -- kept frame objects each count towards the next young
+    collection and, promoted, towards full ones (a sim run went from 13 to ~150 young
+    collections and one full one of 25-55 ms)."""
+    import gc
+
+    writer = CandumpWriter(tmp_path / "gc.log", "left", batch=512)
+    gc.collect()
+    gc.disable()
+    try:
+        before = gc.get_count()[0]
+        for i in range(500):  # under one batch: nothing is formatted yet
+            writer.tap(CanFrame(0x123, bytes((i & 0xFF, 2, 3)), timestamp=i * 1e-3))
+        grown = gc.get_count()[0] - before
+    finally:
+        gc.enable()
+    assert grown < 50, f"{grown} tracked objects outlived their frame's delivery"
+    await writer.aclose()
+    assert len((tmp_path / "gc.log").read_text().splitlines()) == 500
