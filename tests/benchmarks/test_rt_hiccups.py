@@ -3,7 +3,6 @@ arguments (its figures are the machine's, printed by the benchmark, never assert
 
 from __future__ import annotations
 
-import importlib.util
 import multiprocessing as mp
 import os
 import sys
@@ -12,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "rt_hiccups.py"
-_spec = importlib.util.spec_from_file_location("rt_hiccups", _PATH)
-assert _spec is not None and _spec.loader is not None
-hiccups = importlib.util.module_from_spec(_spec)
-sys.modules["rt_hiccups"] = hiccups
-_spec.loader.exec_module(hiccups)
+# benchmarks/ is not a package: imported by name from its folder
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+try:
+    import rt_hiccups as hiccups  # type: ignore[import-not-found]
+finally:
+    sys.path.pop(0)
 
 
 class _Out:
