@@ -10,10 +10,10 @@ frames at the same instants, the same latencies and counts, timeouts at the same
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator
 from typing import Any
 
 import numpy as np
+from can_support import PlainLink
 from puck_cell import PERIOD
 
 from daemons.puck import DriverConfig, PuckDriver
@@ -23,7 +23,6 @@ from wamcell.clock import SimClock, run_sim
 from wamcell.errors import LinkClosed
 from wamcell.links.base import CanLink
 from wamcell.links.memory import MemoryBus
-from wamcell.protocols.frame import CanFrame
 
 
 class PlainClock:
@@ -38,28 +37,6 @@ class PlainClock:
 
     async def sleep_until(self, t: float) -> None:
         await self._clock.sleep_until(t)
-
-
-class PlainLink:
-    """A CanLink in front of an in-memory one: the client cannot listen, it reads (a task)."""
-
-    def __init__(self, link: CanLink) -> None:
-        self._link = link
-
-    async def send(self, frame: CanFrame) -> None:
-        await self._link.send(frame)
-
-    async def recv(self, timeout: float | None = None) -> CanFrame:
-        return await self._link.recv(timeout)
-
-    def __aiter__(self) -> AsyncIterator[CanFrame]:
-        return self._link.__aiter__()
-
-    async def aclose(self) -> None:
-        await self._link.aclose()
-
-    def __repr__(self) -> str:
-        return repr(self._link)
 
 
 FAULTS = [  # after start-up, a late, a lost, a doubled and a bad reply: cycles that end on the timeout

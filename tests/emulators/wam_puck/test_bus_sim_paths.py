@@ -14,11 +14,11 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator
 from typing import Any
 
 import numpy as np
 import pytest
+from can_support import PlainLink
 
 from daemons.puck import DriverConfig, PuckDriver
 from emulators.wam_puck.arm import ArmModel
@@ -36,26 +36,6 @@ FAULTS = (
     FaultConfig(kind="duplicate", puck=6, count=5, start_s=0.3),
     FaultConfig(kind="drop", puck=4, prop=48, count=3, start_s=0.4),
 )
-
-
-class PlainLink:
-    """A CanLink in front of another: the emulator cannot tell it is in memory, so it keeps
-    its sender task (the plain path)."""
-
-    def __init__(self, link: CanLink) -> None:
-        self._link = link
-
-    async def send(self, frame: CanFrame) -> None:
-        await self._link.send(frame)
-
-    async def recv(self, timeout: float | None = None) -> CanFrame:
-        return await self._link.recv(timeout)
-
-    def __aiter__(self) -> AsyncIterator[CanFrame]:
-        return self._link.__aiter__()
-
-    async def aclose(self) -> None:
-        await self._link.aclose()
 
 
 class RecordingPlant(InertiaPlant):
