@@ -52,9 +52,8 @@ from emulators.plant.geometry import pose_matrix
 from emulators.plant.ik import reach
 from emulators.plant.plant import Plant
 from emulators.plant.wam_cell import IK_SEEDS, cell_model
-from emulators.sim_wakeups import sleep_between
 from wamcell import wam_data
-from wamcell.clock import Clock, SimClock, SimEventLoop
+from wamcell.clock import Clock, SimClock, every
 from wamcell.errors import ConfigError, DeviceError
 from wamcell.links.base import ByteStream, CanLink
 from wamcell.links.candump import CandumpWriter
@@ -364,8 +363,8 @@ class SimCell:
         """Until its safety puck goes ACTIVE an arm rests where it was placed (a real WAM sits
         on its stops at home; here the pre-grasp posture is held), so start-up does not let it
         fall while the host wakes the pucks. On simulated time the rests run as loop callbacks
-        (:func:`~emulators.sim_wakeups.sleep_between`: the same timers and turns as this
-        task's sleeps, without a task wake-up every rest period)."""
+        (:func:`wamcell.clock.every`: the same timers and turns as a task's sleeps, without
+        a task wake-up every rest period)."""
         from wamcell.protocols.puck.states import SafetyMode
 
         p = self.plant
@@ -391,17 +390,10 @@ class SimCell:
             t += step
             return t
 
-        if isinstance(self.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
-            if waiting:
-                hold()
-                t += step
-                await sleep_between(rest, t)
-            return
-        while waiting:
+        if waiting:
             hold()
             t += step
-            await self.clock.sleep_until(t)
-            p.sync()
+            await every(self.clock, rest, t)
 
     async def stop(self) -> None:
         for server in self._servers:
@@ -534,7 +526,7 @@ class DirectRail:
 
     async def servo(self) -> None:
         """The servo every ``servo_period_s`` until cancelled (on simulated time as loop
-        callbacks: :func:`~emulators.sim_wakeups.sleep_between`, the same timers and turns)."""
+        callbacks: :func:`wamcell.clock.every`, the same timers and turns)."""
         o, p = self.cell.options, self.cell.plant
         t = self.cell.clock.now()
 
@@ -548,11 +540,7 @@ class DirectRail:
             return t
 
         t += o.servo_period_s
-        if isinstance(self.cell.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
-            await sleep_between(sample, t)
-        while True:
-            await self.cell.clock.sleep_until(t)
-            sample()
+        await every(self.cell.clock, sample, t)
 
 
 def planar_plant(scenario: Scenario) -> Plant:

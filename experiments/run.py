@@ -81,10 +81,9 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     from daemons.arm.ring import make_ring_port
     from daemons.telemetry import CELL_TRUTH
     from emulators.cell import SimCell
-    from emulators.sim_wakeups import sleep_between
     from shm_ring.config import RingConfig
     from shm_ring.memory import MemoryRing as ShmMemoryRing
-    from wamcell.clock import SimClock, SimEventLoop
+    from wamcell.clock import SimClock, every
 
     clock = SimClock()
     cell = SimCell(scenario, clock, devices=devices, log_dir=out)
@@ -121,11 +120,7 @@ async def _sim_cell(scenario: Scenario, tel: TelemetryWriter, progress: Progress
     async def watch() -> None:
         nonlocal t_watch
         t_watch = clock.now()
-        if isinstance(asyncio.get_running_loop(), SimEventLoop):
-            # every period as loop callbacks: the same timers and turns as the loop below
-            await sleep_between(record, record())
-        while True:
-            await clock.sleep_until(record())
+        await every(clock, record, record())  # the first record now, then every period
 
     watcher = asyncio.ensure_future(watch())
     try:

@@ -16,6 +16,10 @@ Use :func:`run_sim` to run a coroutine on simulated time::
 
     result = run_sim(main(SimClock()))
 
+A periodic loop -- do some work, sleep until the time it names, again -- is one call on any
+clock: :func:`every` (on simulated time as loop callbacks, :func:`sleep_between`; on any other
+clock the plain sleeping loop), so no device picks its path by the clock's type.
+
 Inside a :class:`SimEventLoop`, ``asyncio.sleep``, ``asyncio.wait_for`` timeouts and
 ``loop.call_later`` all use virtual time too, so ordinary asyncio code works unchanged.
 Real I/O (sockets, threads calling ``call_soon_threadsafe``) still works, but makes a run
@@ -31,7 +35,7 @@ import os
 import selectors
 import sys
 import time
-from collections.abc import Coroutine, Mapping
+from collections.abc import Callable, Coroutine, Mapping
 from threading import get_ident
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
@@ -273,6 +277,74 @@ class SimEventLoop(asyncio.SelectorEventLoop):
         """Move virtual time forward by ``dt`` seconds (never backward)."""
         if dt > 0:
             self._virtual_time += dt
+
+
+async def sleep_between(step: Callable[[], float | None], first: float) -> None:
+    """Run ``step`` at ``first`` (s, the running loop's time) and then at each time it returns,
+    as a task would that slept until each with :meth:`SimClock.sleep_until`; return once it
+    returns None. Needs a :class:`SimEventLoop` (:func:`every` checks).
+
+    A task that does some work, then ``await SimClock.sleep_until(t)``, costs per wake-up a
+    future, a timer, the future's callback waking the task one turn of the loop later, a task
+    step and the sleep's coroutines. This keeps exactly the loop's side of that -- the timer at
+    the same time (``call_later(t - now)``, what ``asyncio.sleep`` schedules; ``call_soon``
+    where the time has come, as ``sleep(0)`` yields), and the work one turn after the timer
+    fires, where the woken task ran -- so everything else on the loop sees the same events in
+    the same order (and a deterministic run stays the same run), without the task's machinery
+    per wake-up.
+
+    Cancelling the awaiting task stops it at once: a step that was due runs no more. An
+    exception from ``step`` ends it and is raised here, as from the task's loop.
+    """
+    loop = asyncio.get_running_loop()
+    ended: asyncio.Future[None] = loop.create_future()
+    handle: asyncio.Handle | None = None
+
+    def due() -> None:  # the timer fired: the sleeping task would run one turn later
+        nonlocal handle
+        handle = loop.call_soon(turn)
+
+    def turn() -> None:
+        if not ended.done():
+            try:
+                t = step()
+            except Exception as exc:
+                ended.set_exception(exc)
+                return
+            if t is None:
+                ended.set_result(None)
+            else:
+                wake(t)
+
+    def wake(t: float) -> None:  # SimClock.sleep_until(t): asyncio.sleep(t - now, or 0)
+        nonlocal handle
+        delay = t - loop.time()
+        handle = loop.call_later(delay, due) if delay > 0 else loop.call_soon(turn)
+
+    wake(first)
+    try:
+        await ended
+    finally:
+        if handle is not None:
+            handle.cancel()
+
+
+async def every(clock: Clock, step: Callable[[], float | None], first: float) -> None:
+    """Run ``step`` at ``first`` (s, on ``clock``) and then at each time it returns, until it
+    returns None -- a device's periodic loop (a servo sample, a hold, a watch) on any clock.
+
+    The same as ``t = first; while t is not None: await clock.sleep_until(t); t = step()``.
+    On a :class:`SimClock` under a :class:`SimEventLoop` it runs as loop callbacks
+    (:func:`sleep_between`: the same timers and turns as that loop, so the same run, without
+    a task's wake-up per step); on every other clock it is that loop.
+    """
+    if isinstance(clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
+        await sleep_between(step, first)
+        return
+    t: float | None = first
+    while t is not None:
+        await clock.sleep_until(t)
+        t = step()
 
 
 def run_sim(coro: Coroutine[Any, Any, T], *, start: float = 0.0) -> T:

@@ -34,8 +34,7 @@ from emulators.galil1816.geometry import TrackGeometry
 from emulators.galil1816.interpreter import Globals, Identity, Interpreter, Wait
 from emulators.galil1816.sled import Sled, SledParams
 from emulators.physics import RailAxis
-from emulators.sim_wakeups import sleep_between
-from wamcell.clock import Clock, SimClock, SimEventLoop
+from wamcell.clock import Clock, every
 from wamcell.errors import ConfigError, LinkClosed
 from wamcell.protocols.galil import OK, Download, ErrorCode, Reply, StopCode
 
@@ -203,20 +202,15 @@ class Galil1816:
         plant answers every reading at "now" -- so samples must happen at their own times. A
         loop that falls more than ``MAX_BEHIND`` samples behind (real time under load) skips
         ahead and counts the samples it lost in :attr:`skipped_samples`. On simulated time
-        the samples run as loop callbacks (:func:`~emulators.sim_wakeups.sleep_between`: the
-        same timers at the same times and the samples in the same turns, so the same run).
+        the samples run as loop callbacks (:func:`wamcell.clock.every`: the same timers at the
+        same times and the samples in the same turns, so the same run).
         """
         if self.own_physics:
             while True:
                 self.advance()
                 await asyncio.sleep(self.config.background_period_s)
         self._next_t = self.clock.now()
-        if isinstance(self.clock, SimClock) and isinstance(asyncio.get_running_loop(), SimEventLoop):
-            # the same timers and turns as the loop below, without a task's wake-up per sample
-            await sleep_between(self._sample_step, self._next_t)
-        while True:
-            await self.clock.sleep_until(self._next_t)
-            self._sampled()
+        await every(self.clock, self._sample_step, self._next_t)
 
     def _sampled(self) -> None:
         """One sample of :meth:`run` (external physics) at its time, and the next one's time."""
@@ -228,8 +222,8 @@ class Galil1816:
             self._next_t = self.clock.now() + self.axis.dt
 
     def _sample_step(self) -> float:
-        """One step of :meth:`run` on simulated time (:func:`sleep_between`): the sample, and
-        the time of the next one."""
+        """One step of :meth:`run` (:func:`wamcell.clock.every`): the sample, and the time of
+        the next one."""
         self._sampled()
         return self._next_t
 

@@ -1,4 +1,4 @@
-"""emulators.sim_wakeups.sleep_between: the loop sees what it saw of a task that slept.
+"""wamcell.clock.every and sleep_between: the loop sees what it saw of a task that slept.
 
 A step run by ``sleep_between`` and the same step in a task sleeping with
 ``SimClock.sleep_until`` between calls must interleave identically with everything else on a
@@ -14,8 +14,7 @@ from typing import Any
 
 import pytest
 
-from emulators.sim_wakeups import sleep_between
-from wamcell.clock import SimClock, run_sim
+from wamcell.clock import Clock, SimClock, every, run_sim, sleep_between
 
 Log = list[tuple[Any, ...]]
 
@@ -114,3 +113,53 @@ def test_an_error_in_a_step_is_raised_where_it_is_awaited() -> None:
 
     with pytest.raises(RuntimeError, match="broken step"):
         run_sim(main())
+
+
+class _PlainClock:
+    """Simulated time without being a SimClock: ``every`` must take the sleeping loop."""
+
+    def __init__(self) -> None:
+        self._sim = SimClock()
+        self.sleeps = 0
+
+    def now(self) -> float:
+        return self._sim.now()
+
+    async def sleep_until(self, t: float) -> None:
+        self.sleeps += 1
+        await self._sim.sleep_until(t)
+
+
+@pytest.mark.parametrize("cancel_at", [None, 0.0105])
+def test_every_on_simulated_time_runs_as_the_sleeping_task(cancel_at: float | None) -> None:
+    def on_sim(step: Callable[[], float | None], first: float) -> Any:
+        return every(SimClock(), step, first)
+
+    assert _trace(on_sim, cancel_at) == _trace(_as_task, cancel_at)
+
+
+def test_every_on_another_clock_is_the_sleeping_loop() -> None:
+    clocks: list[_PlainClock] = []
+
+    def on_plain(step: Callable[[], float | None], first: float) -> Any:
+        clocks.append(_PlainClock())
+        return every(clocks[-1], step, first)
+
+    assert isinstance(_PlainClock(), Clock)
+    assert _trace(on_plain, None) == _trace(_as_task, None)
+    assert clocks[0].sleeps == 26  # one sleep_until per step: the clock's own wait, not timers
+
+
+def test_every_ends_when_the_step_says_none() -> None:
+    async def main() -> list[float]:
+        clock = _PlainClock()
+        seen: list[float] = []
+
+        def step() -> float | None:
+            seen.append(clock.now())
+            return None if len(seen) == 2 else clock.now() + 0.25
+
+        await every(clock, step, clock.now() + 0.25)
+        return seen
+
+    assert run_sim(main(), start=1.0) == [1.25, 1.5]
