@@ -23,17 +23,18 @@ from wamcell.protocols.frame import CanFrame
 from wamcell.protocols.puck import (
     SAFETY_BROADCAST_ID,
     FtFrame,
-    PositionReply,
     PropertyReply,
     make_get,
     make_set,
     parse_ft,
-    parse_position,
     parse_reply,
+    position_of,
 )
 from wamcell.protocols.puck.properties import UNKNOWN, PropertyTable
 
-PositionHook = Callable[[PositionReply, float], bool]
+#: ``hook(sender, counts, t)``: a position reply's puck, its 22-bit counts and when it came (s);
+#: True if the hook took it
+PositionHook = Callable[[int, int, float], bool]
 
 
 class PuckClient:
@@ -118,7 +119,7 @@ class PuckClient:
         group = can_id & 0x1F
         try:
             if group == 3:
-                self._on_position(parse_position(frame))
+                self._on_position(*position_of(frame))
             elif group == 6:
                 self._on_reply(parse_reply(frame))
             elif group in (10, 11, 12):
@@ -129,11 +130,11 @@ class PuckClient:
         except ProtocolError:
             self.bad_frames += 1
 
-    def _on_position(self, reply: PositionReply) -> None:
+    def _on_position(self, sender: int, position: int) -> None:
         hook = self.on_position
-        if hook is not None and hook(reply, self.clock.now()):
+        if hook is not None and hook(sender, position, self.clock.now()):
             return
-        if not _resolve(self._pos_waiters.get(reply.sender), reply.position):
+        if not _resolve(self._pos_waiters.get(sender), position):
             self.stale += 1
 
     def _on_reply(self, reply: PropertyReply) -> None:

@@ -52,7 +52,7 @@ from daemons.puck.startup import ARM, SAFETY_ID, DriverState, StartupSteps
 from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ControlError, DeviceError, LinkTimeout, SafetyFault, WamcellError
 from wamcell.links.base import CanLink
-from wamcell.protocols.puck import PositionReply, make_get, make_wam_torques, wrap22
+from wamcell.protocols.puck import make_get, make_wam_torques, wrap22
 from wamcell.protocols.puck.states import SafetyMode, Stat
 
 
@@ -110,12 +110,12 @@ class PuckDriver(StartupSteps):
         self._event("ready")
 
     # --- the control cycle -----------------------------------------------------------------
-    def _collect(self, reply: PositionReply, t: float) -> bool:
-        if not self._collecting or reply.sender not in ARM:
+    def _collect(self, sender: int, position: int, t: float) -> bool:
+        if not self._collecting or sender not in ARM:
             return False
-        if reply.sender in self._got:
+        if sender in self._got:
             self.stats.duplicates += 1
-        self._got[reply.sender] = reply.position
+        self._got[sender] = position
         if len(self._got) == len(ARM):
             self._t_last = t
             self._complete = True

@@ -55,6 +55,7 @@ from wamcell.protocols.puck.packed import (
     pack_torques,
     parse_position,
     parse_torques,
+    position_of,
     torque_slot,
     unpack_torques,
     wrap22,
@@ -91,6 +92,6 @@ __all__ = [
     "make_position_reply", "make_reply", "make_set", "make_tactile_full", "make_torques",
     "make_wam_torques", "pack_position", "pack_torques", "parse_ft", "parse_get", "parse_host_frame",
     "parse_position", "parse_reply", "parse_set", "parse_tactile_full", "parse_target",
-    "parse_torques", "property_table", "role_kind", "split_id", "to_group", "to_node",
+    "parse_torques", "position_of", "property_table", "role_kind", "split_id", "to_group", "to_node",
     "torque_slot", "unpack_torques", "wrap", "wrap22",
 ]

@@ -128,6 +128,24 @@ def parse_position(frame: CanFrame) -> PositionReply:
     raise ProtocolError(f"position reply 0x{can_id:03X} has DLC {n}; expected 3 or 6")
 
 
+#: id bits a group-3 position reply has set: GROUP_FLAG and destination 3 (FROM must be != 0)
+_GROUP3: Final = GROUP_FLAG | Group.MOTOR_POSITION
+_TO_GROUP: Final = GROUP_FLAG | 0x1F
+
+
+def position_of(frame: CanFrame) -> tuple[int, int]:
+    """``(sender, position)`` of :func:`parse_position`, without building the reply value:
+    the per-frame entry for who reads only those two (the host's collection of a cycle, the
+    safety puck's overhearing). A DLC-3 group-3 reply is decoded here from the id and bytes;
+    any other frame goes through :func:`parse_position` (same values, same errors)."""
+    can_id, d = frame.can_id, frame.data
+    if len(d) == 3 and can_id & _TO_GROUP == _GROUP3 and can_id & FROM_MASK:
+        v = (d[0] & 0x3F) << 16 | d[1] << 8 | d[2]
+        return (can_id & FROM_MASK) >> 5, v - (1 << 22) if v & _P_SIGN else v
+    reply = parse_position(frame)
+    return reply.sender, reply.position
+
+
 # --- torques -----------------------------------------------------------------------------
 
 

@@ -137,6 +137,45 @@ def test_random_frames_raise_only_protocol_error(frame: CanFrame) -> None:
             assert str(e)  # says what was wrong
 
 
+def _plain_or_error(frame: CanFrame) -> tuple[int, int] | str:
+    try:
+        reply = puck.parse_position(frame)
+    except ProtocolError as e:
+        return str(e)
+    return reply.sender, reply.position
+
+
+def _fast_or_error(frame: CanFrame) -> tuple[int, int] | str:
+    try:
+        return puck.position_of(frame)
+    except ProtocolError as e:
+        return str(e)
+
+
+#: ids near the position replies' (group 3 and 7, host and puck senders, directed) and any id
+position_ids = st.one_of(st.integers(0, 0x7FF), st.builds(lambda n, g, f: f | n << 5 | g,
+                         st.integers(0, 31), st.sampled_from([3, 7, 2, 6]), st.sampled_from([0, 0x400])))
+
+
+@given(position_ids, st.binary(max_size=8))
+def test_position_of_is_parse_positions(can_id: int, data: bytes) -> None:
+    """The per-frame entry gives parse_position's (sender, position), or its very error."""
+    frame = CanFrame(can_id, data)
+    assert _fast_or_error(frame) == _plain_or_error(frame)
+
+
+def test_position_of_decodes_every_22_bit_pattern_edge() -> None:
+    fast = 0
+    for n in range(32):
+        for top in range(256):
+            for lo in (b"\x00\x00", b"\x00\x01", b"\xff\xff", b"\x80\x00", b"\x7f\xff"):
+                for data in (bytes((top,)) + lo, bytes((top,)) + lo + bytes((top,)) + lo):
+                    frame = CanFrame(0x400 | n << 5 | 3, data)
+                    assert _fast_or_error(frame) == _plain_or_error(frame)
+                    fast += n > 0 and len(data) == 3
+    assert fast == 31 * 256 * 5  # puck senders, DLC 3: the frames decoded from the id and bytes
+
+
 @given(st.integers())
 def test_random_pen_values(value: int) -> None:
     try:

@@ -51,12 +51,14 @@ def test_wam7w_joint_torques(
 def test_packed_positions(vec: Vec, node: int, counts: int, decoded: int, secondary: int | None) -> None:
     assert puck.make_position_reply(node, counts, secondary) == vec.frame  # device builds
     assert puck.parse_position(vec.frame) == puck.PositionReply(node, decoded, secondary)  # host parses
+    assert puck.position_of(vec.frame) == (node, decoded)  # the per-frame entry reads the same
     assert str(puck.make_get(puck.Group.WAM, 48, group=True)) == "404#30"  # the request for all
 
 
 @pytest.mark.parametrize(("frame", "value"), MANUAL_POSITIONS)
 def test_manual_marker_bits_are_ignored(frame: CanFrame, value: int) -> None:
     assert puck.parse_position(frame).position == value
+    assert puck.position_of(frame)[1] == value
 
 
 @pytest.mark.parametrize(("counts", "joints"), COUNTS_TO_JOINTS)
