@@ -30,7 +30,7 @@ from emulators.wam_puck.config import PendantConfig, SafetyConfig
 from emulators.wam_puck.puck import BusContext, Puck
 from emulators.wam_puck.store import safety_defaults
 from wamcell.protocols.frame import CanFrame
-from wamcell.protocols.puck.packed import TorqueCommand, parse_position
+from wamcell.protocols.puck.packed import TorqueCommand, position_of
 from wamcell.protocols.puck.pendant import SEVEN_SEGMENT, Button, Level, PendantState, encode_pen
 from wamcell.protocols.puck.properties import Kind
 from wamcell.protocols.puck.states import SafetyMode
@@ -40,15 +40,30 @@ from wamcell.wam_data import DH_TABLE
 BUTTONS = {"estop": Button.ESTOP, "idle": Button.IDLE, "activate": Button.ACTIVATE}
 
 
+#: the forearm's DH rows as plain floats, per joint 1..4: (theta offset, cos α, sin α, a, d)
+_DH4 = tuple((row.theta_offset, math.cos(row.alpha), math.sin(row.alpha), row.a, row.d)
+             for row in DH_TABLE[:4])
+#: the chain's start (never written: ``@`` makes new arrays)
+_EYE4 = np.eye(4)
+
+
 def elbow_point(q: np.ndarray, along: float) -> np.ndarray:
     """Base-frame position of the point ``along`` m down the forearm (z4), standard DH (2.20)."""
-    t = np.eye(4)
-    for row, angle in zip(DH_TABLE[:4], q, strict=True):
-        th = angle + row.theta_offset
-        ct, st, ca, sa = math.cos(th), math.sin(th), math.cos(row.alpha), math.sin(row.alpha)
-        t = t @ np.array([[ct, -st * ca, st * sa, row.a * ct], [st, ct * ca, -ct * sa, row.a * st],
-                          [0.0, sa, ca, row.d], [0.0, 0.0, 0.0, 1.0]])
-    result: np.ndarray = t @ np.array([0.0, 0.0, along, 1.0])
+    return _elbow_point(q, np.array([0.0, 0.0, along, 1.0]))
+
+
+def _elbow_point(q: np.ndarray, tip: np.ndarray) -> np.ndarray:
+    """:func:`elbow_point` with the point given as ``[0, 0, along, 1]``: the same products in
+    the same order (``I @ A1 @ A2 @ A3 @ A4 @ tip``), the four DH matrices built in one array
+    from plain floats (one numpy call instead of four, no identity per sample)."""
+    rows = []
+    for (offset, ca, sa, a, d), angle in zip(_DH4, q.tolist(), strict=True):
+        th = angle + offset
+        ct, st = math.cos(th), math.sin(th)
+        rows.append([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
+                     [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
+    m = np.array(rows)
+    result: np.ndarray = (((_EYE4 @ m[0]) @ m[1]) @ m[2]) @ m[3] @ tip
     return result[:3]
 
 
@@ -78,6 +93,8 @@ class SafetyPuck(Puck):
         self._p2jp = transmission("wam7w").p2jp[:4, :4]
         self._counts: dict[int, int] = {}
         self._prev: tuple[float, np.ndarray] | None = None
+        #: the elbow point in the forearm's frame, homogeneous: [0, 0, elbow_point_m, 1]
+        self._tip = np.array([0.0, 0.0, cfg.elbow_point_m, 1.0])
         self._overspeed_since: float | None = None
         self.speed = 0.0
         self.transitions: list[tuple[float, str, str]] = []
@@ -202,19 +219,20 @@ class SafetyPuck(Puck):
             return
         now = self.ctx.now()
         self._last_position = now
-        reply = parse_position(frame)
-        if not 1 <= reply.sender <= 4:
+        sender, position = position_of(frame)
+        if not 1 <= sender <= 4:
             return
-        prev = self._counts.get(reply.sender)
+        prev = self._counts.get(sender)
         # unwrap the 22-bit counter so a wrap is not a jump
-        self._counts[reply.sender] = reply.position if prev is None else \
-            prev + ((reply.position - prev + (1 << 21)) % (1 << 22) - (1 << 21))
-        if reply.sender == 4 and len(self._counts) == 4:
+        self._counts[sender] = position if prev is None else \
+            prev + ((position - prev + (1 << 21)) % (1 << 22) - (1 << 21))
+        if sender == 4 and len(self._counts) == 4:
             self._sample(now)
 
     def _sample(self, now: float) -> None:
-        q = self._p2jp @ np.array([self._counts[i] for i in (1, 2, 3, 4)], dtype=np.float64)
-        p = elbow_point(q, self.cfg.elbow_point_m)
+        counts = self._counts
+        q = self._p2jp @ np.array([counts[1], counts[2], counts[3], counts[4]], dtype=np.float64)
+        p = _elbow_point(q, self._tip)
         # the speed is reckoned over the time the counts refer to (the plant's), not the time
         # the frames were overheard: on a busy real-time host the plant catches up in bursts,
         # and 10 ms of motion overheard 2 ms apart read as 5x the speed (false VL2 trips right
@@ -223,7 +241,9 @@ class SafetyPuck(Puck):
         prev, self._prev = self._prev, (t, p)
         if prev is None or t - prev[0] < 1e-4:
             return
-        self.speed = float(np.linalg.norm(p - prev[1]) / (t - prev[0]))
+        step = p - prev[1]
+        # np.linalg.norm of a vector, without its wrapper: the root of its dot with itself
+        self.speed = math.sqrt(step.dot(step)) / (t - prev[0])
         if self.store["ZERO"] != 1 or self.mode == SafetyMode.ESTOP:
             return
         if self.store["IFAULT"] > 0:
