@@ -38,7 +38,7 @@ from emulators.wam_puck.motor import MotorPuck
 from emulators.wam_puck.plant import InertiaPlant
 from emulators.wam_puck.puck import Puck
 from emulators.wam_puck.safety import SafetyPuck
-from emulators.wam_puck.store import hand_defaults, motor_defaults
+from emulators.wam_puck.store import PropertyStore, hand_defaults, motor_defaults
 from emulators.wam_puck.timing import WireModel
 from wamcell.clock import Clock, SimClock
 from wamcell.config import from_mapping
@@ -111,6 +111,10 @@ class WamBusEmulator:
         self._stopped = asyncio.Event()
         self._bus_off_reported = False
         self.devices: dict[int, Puck] = {}
+        #: group → the devices in it, in device order (``_in_group``), and the
+        #: ``PropertyStore.edits`` it was made at (GRPA/B/C live in the stores)
+        self._groups: dict[int, tuple[Puck, ...]] = {}
+        self._groups_at = -1
         self._build(wrench)
 
     # --- construction -------------------------------------------------------------------
@@ -397,11 +401,24 @@ class WamBusEmulator:
             return
         self._dispatch(req, now)
 
-    def _targets(self, dest: int, group: bool) -> list[Puck]:
-        """The devices that listen to ``dest`` (``Puck.listens``, inlined: per host frame)."""
+    def _targets(self, dest: int, group: bool) -> tuple[Puck, ...]:
+        """The devices that listen to ``dest`` (``Puck.listens``, in device order)."""
         if group:
-            return [d for d in self.devices.values() if dest in d.groups]
-        return [d for d in self.devices.values() if dest == d.node]
+            return self._in_group(dest)
+        d = self.devices.get(dest)
+        return (d,) if d is not None and d.node == dest else ()
+
+    def _in_group(self, group: int) -> tuple[Puck, ...]:
+        """The devices with ``group`` among their GRPA/B/C, in device order: from a table made
+        per group and kept until a property store changes (``PropertyStore.edits``), instead
+        of asking every device per frame."""
+        if self._groups_at != PropertyStore.edits:
+            self._groups = {}
+            self._groups_at = PropertyStore.edits
+        members = self._groups.get(group)
+        if members is None:
+            members = self._groups[group] = tuple(d for d in self.devices.values() if group in d.groups)
+        return members
 
     def _dispatch(self, req: GetRequest | SetRequest | TorqueCommand, now: float) -> None:
         if isinstance(req, TorqueCommand):
@@ -465,8 +482,10 @@ class WamBusEmulator:
             return
         group, sender = frame.can_id & 0x1F, (frame.can_id & FROM_MASK) >> 5
         is_set = len(frame.data) in (4, 6) and bool(frame.data[0] & 0x80) and group in (0, 1, 2, 4, 5)
-        for d in self.devices.values():
-            if d.node != sender and group in d.groups:
+        # the members are taken before the first is told: what a device does with the frame
+        # changes its own store at most, and its membership was read already
+        for d in self._in_group(group):
+            if d.node != sender:
                 try:
                     if is_set and d.obeys_groups:
                         d.on_set(frame.data[0] & 0x7F, int.from_bytes(frame.data[2:], "little", signed=True))

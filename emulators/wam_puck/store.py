@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from types import MappingProxyType
-from typing import Final
+from typing import ClassVar, Final
 
 from wamcell.protocols.puck.messages import wrap
 from wamcell.protocols.puck.states import Role, RoleOption
@@ -73,6 +73,10 @@ def ft_defaults() -> dict[str, int]:
 class PropertyStore:
     """Name → value for one puck, with EEPROM and factory defaults."""
 
+    #: bumped with any store's :attr:`version`: one number that moves whenever some store
+    #: changed, so a bus can cache what it derives from all of its pucks' stores
+    edits: ClassVar[int] = 0
+
     def __init__(self, defaults: Mapping[str, int], widths: Mapping[str, int]) -> None:
         self._widths = dict(widths)
         self.defaults = MappingProxyType({k: self._wrap(k, v) for k, v in defaults.items()})
@@ -94,6 +98,7 @@ class PropertyStore:
     def __setitem__(self, name: str, value: int) -> None:
         self._ram[name] = self._wrap(name, value)
         self.version += 1
+        PropertyStore.edits += 1
 
     def save(self, names: Iterable[str]) -> None:
         for n in names:
@@ -103,16 +108,19 @@ class PropertyStore:
         for n in names:
             self._ram[n] = self._eeprom.get(n, 0)
         self.version += 1
+        PropertyStore.edits += 1
 
     def reset(self, names: Iterable[str]) -> None:
         for n in names:
             self._ram[n] = self.defaults.get(n, 0)
         self.version += 1
+        PropertyStore.edits += 1
 
     def power_cycle(self) -> None:
         """RAM reloads from EEPROM (what a reboot does)."""
         self._ram = dict(self._eeprom)
         self.version += 1
+        PropertyStore.edits += 1
 
     def snapshot(self) -> dict[str, int]:
         return dict(self._ram)

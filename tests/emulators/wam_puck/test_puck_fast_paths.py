@@ -2,7 +2,8 @@
 
 * the safety puck's elbow point (four DH matrices in one array, no identity per sample) against
   the chain of products it replaces, and its speed (the root of a dot) against
-  ``np.linalg.norm``.
+  ``np.linalg.norm``;
+* the bus's per-group device table against asking every device, across GRPA/B/C changes.
 """
 
 from __future__ import annotations
@@ -12,9 +13,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from emulators.wam_puck.config import FaultConfig, PendantConfig, SafetyConfig
+from emulators.wam_puck.bus import WamBusEmulator
+from emulators.wam_puck.config import BusConfig, FaultConfig, PendantConfig, SafetyConfig
 from emulators.wam_puck.safety import SafetyPuck, elbow_point
+from wamcell.clock import RealClock
+from wamcell.links.memory import MemoryBus
 from wamcell.protocols.puck import make_position_reply
+from wamcell.protocols.puck.properties import MOTOR
 from wamcell.transmission import transmission
 from wamcell.wam_data import DH_TABLE
 
@@ -86,3 +91,27 @@ def test_safety_speed_is_the_plain_norm() -> None:
             checked += 1
         prev = (ctx.t, p)  # type: ignore[assignment]
     assert checked == 399
+
+
+def _plain_members(emu: WamBusEmulator, group: int) -> tuple[object, ...]:
+    return tuple(d for d in emu.devices.values() if group in d.groups)
+
+
+def test_group_table_is_every_devices_groups_across_changes() -> None:
+    emu = WamBusEmulator(BusConfig(ft=True, hand=True), MemoryBus("wam").attach("emu"), RealClock())
+    grp = {name: MOTOR.id_of(name) for name in ("GRPA", "GRPB", "GRPC")}
+    rng = np.random.default_rng(7)
+    changed = 0
+    for step in range(300):
+        for g in range(32):
+            assert emu._in_group(g) == _plain_members(emu, g)
+            assert emu._targets(g, True) == _plain_members(emu, g)
+            assert emu._targets(g, False) == tuple(d for d in emu.devices.values() if d.node == g)
+        before = {g: emu._in_group(g) for g in range(8)}
+        d = list(emu.devices.values())[int(rng.integers(len(emu.devices)))]
+        if step % 50 == 49:
+            d.reboot_to_monitor()  # RAM back from EEPROM: the factory groups again
+        else:
+            d.store[str(rng.choice(list(grp)))] = int(rng.integers(0, 8))
+        changed += any(emu._in_group(g) != before[g] for g in range(8))
+    assert changed > 100  # memberships did move, and the table followed them
