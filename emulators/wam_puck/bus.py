@@ -165,7 +165,8 @@ class WamBusEmulator:
         self._handles.add(handle)
 
     def fault(self, kind: str, node: int) -> FaultConfig | None:
-        return self.faults.active(kind, node, self.now())
+        faults = self.faults
+        return None if faults.empty else faults.active(kind, node, self.now())
 
     # --- physics (see ArmModel) --------------------------------------------------------------
     def motor_counts(self) -> np.ndarray:
@@ -344,6 +345,7 @@ class WamBusEmulator:
         if link is None:
             return
         self._emitting = True
+        faults = self.faults
         try:
             while self._heap:
                 due = self._heap[0][0]
@@ -352,7 +354,7 @@ class WamBusEmulator:
                     self._next = asyncio.get_running_loop().call_later(due - now, self._emit_due)
                     return
                 _, _, frame = heapq.heappop(self._heap)
-                if self.faults.active("bus_off", 0, self.now()) is not None:
+                if not faults.empty and faults.active("bus_off", 0, self.now()) is not None:
                     self.stats["bus_off_lost"] += 1
                     continue
                 self.advance(self.now())
@@ -378,14 +380,16 @@ class WamBusEmulator:
     def on_frame(self, frame: CanFrame) -> None:
         """Handle one frame from the wire (public for direct-call tests)."""
         now = self.now()
-        if self.faults.active("bus_off", 0, now) is not None:
-            self.stats["bus_off_lost"] += 1
-            self._report_bus_off()
-            return
-        directed_to = 0 if frame.can_id & (GROUP_FLAG | FROM_MASK) else frame.can_id
-        if self.faults.take("tx_loss", directed_to, frame.data[0] & 0x7F if frame.data else -1, now):
-            self.stats["tx_lost"] += 1
-            return
+        faults = self.faults
+        if not faults.empty:
+            if faults.active("bus_off", 0, now) is not None:
+                self.stats["bus_off_lost"] += 1
+                self._report_bus_off()
+                return
+            directed_to = 0 if frame.can_id & (GROUP_FLAG | FROM_MASK) else frame.can_id
+            if faults.take("tx_loss", directed_to, frame.data[0] & 0x7F if frame.data else -1, now):
+                self.stats["tx_lost"] += 1
+                return
         self.advance(now)
         self.wire.observe(frame, now)
         if self.log is not None:
@@ -443,6 +447,18 @@ class WamBusEmulator:
         self._torques_changed()
 
     def _send_replies(self, replies: list[CanFrame], now: float) -> None:
+        if self.faults.empty:  # nothing to drop, delay, corrupt or duplicate: all ready at once
+            t = now + self.wire.latency
+            ready = [(t, frame) for frame in replies]
+        else:
+            ready = self._faulted(replies, now)
+        for due, frame in self.wire.schedule(ready):
+            self.stats["replies"] += 1
+            self._queue(due if self.cfg.timing.enabled else now, frame)
+
+    def _faulted(self, replies: list[CanFrame], now: float) -> list[tuple[float, CanFrame]]:
+        """The replies that the fault set lets through, each with its ready time, s; delayed
+        ones are queued for their own later time here."""
         ready: list[tuple[float, CanFrame]] = []
         for original in replies:
             frame = original
@@ -472,9 +488,7 @@ class WamBusEmulator:
                     self._queue(t + delay.value + self.wire.duration(frame), frame)
                 else:
                     ready.append((t, frame))
-        for due, frame in self.wire.schedule(ready):
-            self.stats["replies"] += 1
-            self._queue(due if self.cfg.timing.enabled else now, frame)
+        return ready
 
     def _overhear(self, frame: CanFrame) -> None:
         """Our own (or another node's) puck→group frame reaches the pucks in that group."""

@@ -36,6 +36,12 @@ class FaultSet:
         self._rng = random.Random(seed)
         self._entries: list[_Entry] = []
 
+    @property
+    def empty(self) -> bool:
+        """Whether there is no fault at all (none added, or all cleared): then nothing is
+        :meth:`active` and :meth:`take` takes nothing, so a caller may skip asking."""
+        return not self._entries
+
     def add(self, spec: FaultConfig, t0: float) -> _Entry:
         """Add ``spec``; its ``start_s`` counts from ``t0``."""
         entry = _Entry(spec, t0 + spec.start_s, spec.count)

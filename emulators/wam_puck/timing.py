@@ -39,6 +39,11 @@ class CycleStats:
         return self.sum_utilisation / self.cycles if self.cycles else 0.0
 
 
+def _wire_order(ready_frame: tuple[float, CanFrame]) -> tuple[float, int]:
+    """Arbitration among frames ready together: ready time, then lowest id."""
+    return ready_frame[0], ready_frame[1].can_id
+
+
 class WireModel:
     def __init__(self, bit_rate: float = 1e6, *, stuffing: bool = True, latency: float = 75e-6,
                  history: int = 1000) -> None:
@@ -51,9 +56,14 @@ class WireModel:
         self._cycle_start: float | None = None
         self._cycle_busy = 0.0
         self._history = history
+        #: wire time per DLC 0..8, s: ``duration`` of a frame of that length, reckoned once
+        #: (``bit_rate`` and ``stuffing`` are fixed from here on)
+        self._durations = tuple(frame_bits(CanFrame(0, bytes(n)), stuffing=stuffing) / bit_rate
+                                for n in range(9))
 
     def duration(self, frame: CanFrame) -> float:
-        return frame_bits(frame, stuffing=self.stuffing) / self.bit_rate
+        """The time ``frame`` holds the wire, s."""
+        return self._durations[len(frame.data)]
 
     def _busy(self, d: float) -> None:
         self.busy_total += d
@@ -67,12 +77,14 @@ class WireModel:
     def schedule(self, frames: Iterable[tuple[float, CanFrame]]) -> list[tuple[float, CanFrame]]:
         """(ready time, frame) → (time the frame has been transmitted, frame), in wire order."""
         out = []
-        for ready, frame in sorted(frames, key=lambda rf: (rf[0], rf[1].can_id)):
-            d = self.duration(frame)
-            start = max(ready, self.free_at)
-            self.free_at = start + d
-            self._busy(d)
-            out.append((self.free_at, frame))
+        durations, free_at = self._durations, self.free_at
+        for ready, frame in sorted(frames, key=_wire_order):
+            d = durations[len(frame.data)]
+            free_at = (free_at if free_at > ready else ready) + d  # max(ready, free_at) + d
+            self.busy_total += d
+            self._cycle_busy += d
+            out.append((free_at, frame))
+        self.free_at = free_at
         return out
 
     def cycle_start(self, t: float) -> None:

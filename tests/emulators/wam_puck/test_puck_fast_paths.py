@@ -3,7 +3,9 @@
 * the safety puck's elbow point (four DH matrices in one array, no identity per sample) against
   the chain of products it replaces, and its speed (the root of a dot) against
   ``np.linalg.norm``;
-* the bus's per-group device table against asking every device, across GRPA/B/C changes.
+* the bus's per-group device table against asking every device, across GRPA/B/C changes;
+* a bus without faults (which skips asking the fault set) against one whose faults never fire;
+* the wire model's schedule (durations per DLC, reckoned once) against ``frame_bits`` per frame.
 """
 
 from __future__ import annotations
@@ -12,12 +14,16 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+from emu_host import Host, open_host
 
 from emulators.wam_puck.bus import WamBusEmulator
 from emulators.wam_puck.config import BusConfig, FaultConfig, PendantConfig, SafetyConfig
 from emulators.wam_puck.safety import SafetyPuck, elbow_point
-from wamcell.clock import RealClock
-from wamcell.links.memory import MemoryBus
+from emulators.wam_puck.timing import WireModel
+from wamcell.clock import RealClock, run_sim
+from wamcell.links.memory import MemoryBus, frame_bits
+from wamcell.protocols import puck as codec
+from wamcell.protocols.frame import CanFrame
 from wamcell.protocols.puck import make_position_reply
 from wamcell.protocols.puck.properties import MOTOR
 from wamcell.transmission import transmission
@@ -115,3 +121,70 @@ def test_group_table_is_every_devices_groups_across_changes() -> None:
             d.store[str(rng.choice(list(grp)))] = int(rng.integers(0, 8))
         changed += any(emu._in_group(g) != before[g] for g in range(8))
     assert changed > 100  # memberships did move, and the table followed them
+
+
+async def _traffic(h: Host) -> list[tuple[float, str]]:
+    """A few cycles of a host's traffic and what came back, with times, s."""
+    await h.wake(*range(1, 8))
+    out: list[tuple[float, str]] = []
+    for i in range(6):
+        for frame in (codec.make_get(4, 48, group=True), codec.make_torques(1, [i, -i, 0, 3]),
+                      codec.make_torques(2, [7, 0, -7]), codec.make_get(10, 8), codec.make_get(i + 1, 48)):
+            out += [(f.timestamp, str(f)) for f in await h.ask(frame, window=0.002, broadcasts=True)]
+    return out
+
+
+def _run_traffic(faults: list[FaultConfig]) -> tuple[list[tuple[float, str]], dict[str, int]]:
+    async def main() -> tuple[list[tuple[float, str]], dict[str, int]]:
+        h = await open_host(BusConfig(faults=tuple(faults)))
+        try:
+            return await _traffic(h), dict(h.emu.stats)
+        finally:
+            await h.close()
+
+    return run_sim(main())
+
+
+def test_a_bus_without_faults_is_one_whose_faults_never_fire() -> None:
+    never = [FaultConfig(kind=kind, puck=31) for kind in  # no puck 31 on the bus
+             ("drop", "delay", "duplicate", "corrupt", "stuck_position", "wrong_vers")]
+    never += [FaultConfig(kind=kind, start_s=1e6) for kind in ("tx_loss", "bus_off")]  # not yet
+    plain, plain_stats = _run_traffic(never)
+    fast, fast_stats = _run_traffic([])
+    assert fast == plain and fast_stats == plain_stats
+    assert len(fast) > 6 * 9  # replies and MODE answers came
+    fired, _ = _run_traffic([FaultConfig(kind="drop", puck=3, prop=48)])
+    assert fired != fast  # the comparison sees a reply that is missing
+
+
+def _plain_schedule(wire: WireModel, frames: list[tuple[float, CanFrame]]) -> list[tuple[float, CanFrame]]:
+    """The schedule the table replaced: frame_bits per frame, max() of the ready and free times."""
+    out = []
+    for ready, frame in sorted(frames, key=lambda rf: (rf[0], rf[1].can_id)):
+        d = frame_bits(frame, stuffing=wire.stuffing) / wire.bit_rate
+        start = max(ready, wire.free_at)
+        wire.free_at = start + d
+        wire.busy_total += d
+        wire._cycle_busy += d
+        out.append((wire.free_at, frame))
+    return out
+
+
+def test_wire_schedule_is_frame_bits_per_frame() -> None:
+    rng = np.random.default_rng(8)
+    for stuffing in (True, False):
+        for bit_rate in (1e6, 5e5, 333333.0):
+            fast, plain = WireModel(bit_rate, stuffing=stuffing), WireModel(bit_rate, stuffing=stuffing)
+            for n in range(9):
+                frame = CanFrame(0x423, bytes(n))
+                assert fast.duration(frame) == frame_bits(frame, stuffing=stuffing) / bit_rate
+            t = 0.0
+            for _ in range(300):
+                t += float(rng.uniform(0.0, 3e-3))
+                batch = [(t + float(rng.choice([0.0, 0.0, 1e-4, -2e-4])),
+                          CanFrame(int(rng.integers(0, 0x800)), bytes(int(rng.integers(0, 9)))))
+                         for _ in range(int(rng.integers(0, 9)))]
+                assert fast.schedule(batch) == _plain_schedule(plain, batch)
+                assert (fast.free_at, fast.busy_total, fast._cycle_busy) == \
+                    (plain.free_at, plain.busy_total, plain._cycle_busy)
+
