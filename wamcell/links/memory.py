@@ -72,6 +72,8 @@ class MemoryBus:
         self.fault = fault
         self._nodes: list[MemoryCanLink] = []
         self._taps: list[Tap] = []
+        #: the taps as a delivery sees them (a copy: a tap may add or remove taps)
+        self._tapping: tuple[Tap, ...] = ()
         self._pending: list[tuple[int, int, CanFrame, MemoryCanLink, asyncio.Future[None]]] = []
         self._seq = 0
         self._busy = False
@@ -95,9 +97,11 @@ class MemoryBus:
 
     def add_tap(self, tap: Tap) -> None:
         self._taps.append(tap)
+        self._tapping = tuple(self._taps)
 
     def remove_tap(self, tap: Tap) -> None:
         self._taps.remove(tap)
+        self._tapping = tuple(self._taps)
 
     async def aclose(self) -> None:
         """Close every attached node."""
@@ -142,15 +146,26 @@ class MemoryBus:
 
     def _deliver(self, sender: MemoryCanLink, frame: CanFrame) -> None:
         self.frames_sent += 1
-        frames = [frame] if self.fault is None else self.fault(frame, sender.name)
-        now = self._now()
-        for sent in frames:
-            stamped = sent.restamped(now)
-            for node in self._nodes:
-                if node is not sender:
-                    node._push(stamped)
-            for tap in list(self._taps):
-                tap(stamped, sender.name)
+        if self.fault is not None:
+            frames = self.fault(frame, sender.name)
+            now = self._now()
+            for sent in frames:
+                self._hand_out(sender, sent.restamped(now))
+            return
+        stamped = frame.restamped(self._now())
+        for node in self._nodes:
+            if node is not sender:
+                node._push(stamped)
+        for tap in self._tapping:
+            tap(stamped, sender.name)
+
+    def _hand_out(self, sender: MemoryCanLink, stamped: CanFrame) -> None:
+        """One delivered frame to every other node, then to the taps there are now."""
+        for node in self._nodes:
+            if node is not sender:
+                node._push(stamped)
+        for tap in self._tapping:
+            tap(stamped, sender.name)
 
 
 class MemoryCanLink:

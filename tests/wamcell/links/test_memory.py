@@ -108,6 +108,35 @@ async def test_tap_sees_all_traffic_with_sender() -> None:
     await bus.aclose()
 
 
+async def test_taps_added_or_removed_by_a_tap_count_from_the_next_frame() -> None:
+    """A delivery hands a frame to the taps there were when it began (the bus keeps them as
+    a tuple made on add/remove, as a copy of the list per frame would be)."""
+    bus = MemoryBus()
+    a, _b = bus.attach("host"), bus.attach("puck")
+    seen: list[tuple[str, int]] = []
+
+    def late(frame: CanFrame, sender: str) -> None:
+        seen.append(("late", frame.can_id))
+
+    def first(frame: CanFrame, sender: str) -> None:
+        seen.append(("first", frame.can_id))
+        if frame.can_id == 1:
+            bus.add_tap(late)
+        if frame.can_id == 2:
+            bus.remove_tap(first)
+            bus.remove_tap(late)
+
+    def second(frame: CanFrame, sender: str) -> None:
+        seen.append(("second", frame.can_id))
+
+    bus.add_tap(first)
+    bus.add_tap(second)
+    for i in (1, 2, 3):
+        await a.send(f(i))
+    assert seen == [("first", 1), ("second", 1), ("first", 2), ("second", 2), ("late", 2), ("second", 3)]
+    await bus.aclose()
+
+
 async def test_rx_capacity_drops_oldest_and_counts() -> None:
     bus = MemoryBus(rx_capacity=4)
     a, b = bus.attach(), bus.attach()
