@@ -48,7 +48,9 @@ class ArmModel:
         self.motors: Sequence[MotorPuck] = ()
         self._step = plant.step if isinstance(plant, Steppable) else None
         self.t = 0.0
+        #: the step (``t``) the counts and the velocities were read at (each when first asked)
         self._cache_t = math.nan
+        self._velocities_t = math.nan
         self._counts = np.zeros(tr.dof)
         self._velocities = np.zeros(tr.dof)
         self._dirty = True
@@ -65,19 +67,18 @@ class ArmModel:
 
     def motor_counts(self) -> np.ndarray:
         """Exact motor encoder counts, j2pp·q (cached per physics step)."""
-        self._refresh()
+        if self.t != self._cache_t:
+            self._counts = self.transmission.motor_counts(self.plant.joint_positions())
+            self._cache_t = self.t
         return self._counts
 
     def motor_velocities(self) -> np.ndarray:
-        """Motor velocities, counts/s."""
-        self._refresh()
-        return self._velocities
-
-    def _refresh(self) -> None:
-        if self.t != self._cache_t:
-            self._counts = self.transmission.motor_counts(self.plant.joint_positions())
+        """Motor velocities, counts/s (cached per physics step; read only when asked: a
+        position reply needs none, the plant's state is one per step)."""
+        if self.t != self._velocities_t:
             self._velocities = self.transmission.j2pp @ self.plant.joint_velocities()
-            self._cache_t = self.t
+            self._velocities_t = self.t
+        return self._velocities
 
     def torques_vary(self) -> bool:
         """Whether a motor's torque follows the plant's state (it brakes or servos), so it may
@@ -109,7 +110,7 @@ class ArmModel:
         """
         if not self.own_plant:
             self.t = now
-            self._cache_t = math.nan
+            self._cache_t = self._velocities_t = math.nan
             return
         step = self._step
         assert step is not None
@@ -129,4 +130,4 @@ class ArmModel:
                     m.step(dt)
             step(dt)
             self.t += dt
-            self._cache_t = math.nan  # the servos read the new state in the next step
+            self._cache_t = self._velocities_t = math.nan  # the servos read the new state next step

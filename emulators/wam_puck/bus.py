@@ -105,6 +105,10 @@ class WamBusEmulator:
         #: host frames the listener heard, handled on the next loop turn (as the receiver
         #: task, woken by the first of them, would)
         self._heard_frames: deque[CanFrame] = deque()
+        #: while the heard frames of one loop turn are handled, a torque change is noted
+        #: (``_torques_due``) and applied once at the end of the batch (``_handle_heard``)
+        self._batching = False
+        self._torques_due = False
         self._handles: set[asyncio.TimerHandle] = set()
         self._tasks: list[asyncio.Task[None]] = []
         self._side_tasks: set[asyncio.Task[None]] = set()
@@ -180,6 +184,9 @@ class WamBusEmulator:
         self.arm.advance(now)
 
     def _torques_changed(self) -> None:
+        if self._batching:
+            self._torques_due = True
+            return
         self.arm.torques_changed()
 
     # --- running -----------------------------------------------------------------------------
@@ -254,10 +261,22 @@ class WamBusEmulator:
             asyncio.get_running_loop().call_soon(self._handle_heard)
 
     def _handle_heard(self) -> None:
+        """The frames heard since the last turn, in order; the motor torques they change are
+        applied once, after the last: the frames of a turn share one simulated instant, at
+        which the plant is stepped at most once (a port syncs to the instant's substep, then
+        finds it done), so only the last torques of the instant act -- as when each frame set
+        them (a cycle's two torque frames: one setting instead of two)."""
         frames = self._heard_frames
-        while frames and self._paced_link is not None:
-            self.on_frame(frames[0])
-            frames.popleft()
+        self._batching = True
+        try:
+            while frames and self._paced_link is not None:
+                self.on_frame(frames[0])
+                frames.popleft()
+        finally:
+            self._batching = False
+            if self._torques_due:
+                self._torques_due = False
+                self.arm.torques_changed()
 
     def _link_ended(self, exc: LinkError) -> None:
         """The listened link closed: queued frames are dropped and the run ends, as the

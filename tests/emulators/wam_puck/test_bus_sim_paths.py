@@ -9,6 +9,10 @@
 * A GET re-applies the motor torques only when a motor's torque follows the plant's state:
   against re-applying on every frame, the same torques reach the external plant at the same
   instants (braking in IDLE, servoing, commanded torque).
+* The heard frames of one loop turn set the motor torques once, after the last: against a
+  setting per frame, the same last torques at every instant and the same traffic.
+* The arm model reads the plant's velocities only when asked: the values of the step the
+  counts are of, whichever is asked first.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from wamcell.clock import SimClock, run_sim
 from wamcell.links.base import CanLink
 from wamcell.links.memory import MemoryBus
 from wamcell.protocols.frame import CanFrame
+from wamcell.transmission import transmission
 
 PERIOD = 0.002
 FAULTS = (
@@ -174,3 +179,45 @@ def test_paced_replies_to_a_closed_link_end_the_run_quietly() -> None:
         return emu.task_errors()
 
     assert run_sim(main()) == []
+
+
+def _handle_each(self: WamBusEmulator) -> None:
+    """The heard frames of a turn with the torques set per frame (the form the batch replaced)."""
+    frames = self._heard_frames
+    while frames and self._paced_link is not None:
+        self.on_frame(frames[0])
+        frames.popleft()
+
+
+def _last_per_instant(settings: list[tuple[float, bytes]]) -> dict[float, bytes]:
+    return dict(settings)  # later settings of an instant replace earlier ones
+
+
+@pytest.mark.parametrize("brake", [0.0, 0.002])
+def test_a_turns_torques_are_set_once_as_the_last_of_per_frame_settings(monkeypatch: pytest.MonkeyPatch,
+                                                                        brake: float) -> None:
+    fast = _run(external=True, brake=brake)
+    monkeypatch.setattr(WamBusEmulator, "_handle_heard", _handle_each)
+    plain = _run(external=True, brake=brake)
+    assert fast["frames"] == plain["frames"]  # positions included: the plant moved alike
+    assert _last_per_instant(fast["settings"]) == _last_per_instant(plain["settings"])
+    assert len(fast["settings"]) < 0.7 * len(plain["settings"])  # a cycle's two torque frames: one
+    assert fast["stats"] == plain["stats"] and fast["safety"] == plain["safety"]
+
+
+def test_velocities_read_when_asked_are_the_steps_the_counts_are_of() -> None:
+    tr = transmission("wam7w")
+    plant = InertiaPlant([0.0, -2.0, 0.0, 3.1, 0.0, 0.0, 0.0], [0.05] * 7, [0.1] * 7)
+    arm = ArmModel(plant, tr, own_plant=False, dt=0.0005)
+    rng = np.random.default_rng(9)
+    for i in range(300):
+        plant.set_joint_torques(rng.normal(size=7))
+        plant.step(0.0005)
+        arm.advance((i // 2) * 0.0005)  # pairs of one instant: its owner stepped the plant between
+        first_counts = bool(i % 2)
+        c = arm.motor_counts() if first_counts else None
+        v = arm.motor_velocities()
+        c = arm.motor_counts() if c is None else c
+        assert c.tobytes() == tr.motor_counts(plant.joint_positions()).tobytes()
+        assert v.tobytes() == (tr.j2pp @ plant.joint_velocities()).tobytes()
+        assert arm.motor_velocities() is v and arm.motor_counts() is c  # cached within the step
