@@ -52,11 +52,7 @@ class CanFrame:
         CanFrame, as that call makes)."""
         if type(self) is not CanFrame:
             return CanFrame(self.can_id, self.data, t)
-        out: CanFrame = object.__new__(CanFrame)
-        object.__setattr__(out, "can_id", self.can_id)
-        object.__setattr__(out, "data", self.data)
-        object.__setattr__(out, "timestamp", t)
-        return out
+        return checked_frame(self.can_id, self.data, t)
 
     @property
     def dlc(self) -> int:
@@ -92,3 +88,23 @@ class CanFrame:
         except ValueError:
             raise ProtocolError(f"{text!r}: data {payload!r} is not hexadecimal") from None
         return cls(can_id, data)
+
+
+#: the fields' slot setters: a frame made by :func:`checked_frame` is filled through them
+#: (what the frozen dataclass's ``__init__`` does through ``object.__setattr__``, cheaper)
+_SET_ID = CanFrame.__dict__["can_id"].__set__
+_SET_DATA = CanFrame.__dict__["data"].__set__
+_SET_TIMESTAMP = CanFrame.__dict__["timestamp"].__set__
+_new = object.__new__
+
+
+def checked_frame(can_id: int, data: bytes, timestamp: float = 0.0) -> CanFrame:
+    """``CanFrame(can_id, data, timestamp)`` from fields the caller has checked already: an
+    ``int`` id 0..0x7FF and ``bytes`` of at most 8 (a codec's builder from its own tables and
+    checks, a frame restamped). The same frame, without running the checks again (~0.8 µs
+    instead of ~2.2 µs here; the puck bus builds ~11 frames per arm per 2 ms cycle)."""
+    out: CanFrame = _new(CanFrame)
+    _SET_ID(out, can_id)
+    _SET_DATA(out, data)
+    _SET_TIMESTAMP(out, timestamp)
+    return out

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Final
 
 from wamcell.errors import ProtocolError
-from wamcell.protocols.frame import CanFrame
+from wamcell.protocols.frame import CanFrame, checked_frame
 from wamcell.protocols.puck.ids import FROM_MASK, GROUP_FLAG, HOST, NODE_ID_BITS, Group, bus_id
 
 SET_FLAG: Final = 0x80
@@ -108,14 +108,14 @@ def _value_of(data: bytes, what: str) -> tuple[int, int]:
 def make_get(dest: int, prop_id: int, *, group: bool = False, sender: int = HOST) -> CanFrame:
     """GET ``prop_id`` from node ``dest`` (or group ``dest`` if ``group``): DLC 1."""
     _check_prop(prop_id)
-    return CanFrame(bus_id(sender, dest, group=group), bytes((prop_id,)))
+    return checked_frame(bus_id(sender, dest, group=group), bytes((prop_id,)))  # both checked
 
 
 def make_set(
     dest: int, prop_id: int, value: int, *, group: bool = False, dlc: int = 6, sender: int = HOST
 ) -> CanFrame:
     """SET ``prop_id`` = ``value`` on node/group ``dest``; DLC 6 (libbarrett) or 4."""
-    return CanFrame(bus_id(sender, dest, group=group), _value_bytes(prop_id, value, dlc))
+    return checked_frame(bus_id(sender, dest, group=group), _value_bytes(prop_id, value, dlc))  # checked
 
 
 def parse_reply(frame: CanFrame, expect_prop: int | None = None) -> PropertyReply:
@@ -163,4 +163,4 @@ def make_reply(sender: int, prop_id: int, value: int, *, width: int = 16) -> Can
     if sender == HOST:
         raise ProtocolError("the host (node 0) does not send property replies")
     data = _value_bytes(prop_id, value, dlc_for_width(width))
-    return CanFrame(bus_id(sender, Group.OTHER, group=True), data)
+    return checked_frame(bus_id(sender, Group.OTHER, group=True), data)  # both checked

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Final
 
 from wamcell.errors import ProtocolError
-from wamcell.protocols.frame import CanFrame
+from wamcell.protocols.frame import CanFrame, checked_frame
 from wamcell.protocols.puck.ids import FROM_MASK, GROUP_FLAG, MAX_NODE, Group
 
 POSITION_BITS: Final = 22
@@ -103,7 +103,7 @@ def make_position_reply(
     data = pack_position(counts, marker)
     if secondary is not None:
         data += pack_position(secondary, marker)
-    return CanFrame(can_id, data)
+    return checked_frame(can_id, data)  # a table id, 3 or 6 bytes
 
 
 def _unpack22(d: bytes, i: int) -> int:
@@ -191,7 +191,8 @@ def make_torques(group: int, torques: Sequence[float], *, prop_id: int = TORQUE_
     for i in range(TORQUE_SLOTS):
         s = torque_slot(torques[i]) if i < n else 0
         word = word << 14 | (s & _T_MASK)
-    return CanFrame(GROUP_FLAG | group, bytes((prop_id | 0x80,)) + word.to_bytes(7, "big"))
+    # group and prop_id checked above: an 11-bit id and 8 bytes
+    return checked_frame(GROUP_FLAG | group, bytes((prop_id | 0x80,)) + word.to_bytes(7, "big"))
 
 
 def unpack_torques(data: bytes) -> tuple[int, int, int, int]:

@@ -137,6 +137,34 @@ def test_random_frames_raise_only_protocol_error(frame: CanFrame) -> None:
             assert str(e)  # says what was wrong
 
 
+def _is_constructed(frame: CanFrame) -> bool:
+    """``frame`` is what the checked constructor makes of its fields (builders fill frames
+    through ``checked_frame``, without running the checks again)."""
+    want = CanFrame(frame.can_id, frame.data)
+    return (type(frame) is CanFrame and type(frame.data) is bytes and repr(frame) == repr(want)
+            and frame == want and hash(frame) == hash(want) and frame.timestamp == 0.0)
+
+
+@given(st.data())
+def test_builders_frames_are_the_constructors(data: st.DataObject) -> None:
+    dest, group, p, v = data.draw(node), data.draw(st.booleans()), data.draw(prop), data.draw(int16)
+    sender, width = data.draw(puck_id), data.draw(st.sampled_from([16, 32]))
+    counts = data.draw(st.integers(-(1 << 24), 1 << 24))
+    secondary = data.draw(st.one_of(st.none(), st.integers(-(1 << 24), 1 << 24)))
+    torques = data.draw(st.lists(st.floats(-1e5, 1e5), max_size=4))
+    frames = [puck.make_get(dest, p, group=group), puck.make_set(dest, p, v, group=group, dlc=4),
+              puck.make_set(dest, p, v, group=group), puck.make_reply(sender, p, v, width=width),
+              puck.make_position_reply(sender, counts, secondary),
+              puck.make_position_reply(sender, counts, group=puck.Group.SECONDARY_POSITION),
+              puck.make_torques(dest, torques, prop_id=p), *puck.make_wam_torques((torques + [0.5] * 7)[:7])]
+    for frame in frames:
+        assert _is_constructed(frame)
+        again = frame.restamped(1.5)
+        assert type(again) is CanFrame and again == frame and again.timestamp == 1.5
+    with pytest.raises(AttributeError):
+        frames[0].can_id = 1  # type: ignore[misc]  # still frozen
+
+
 def _plain_or_error(frame: CanFrame) -> tuple[int, int] | str:
     try:
         reply = puck.parse_position(frame)
