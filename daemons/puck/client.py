@@ -58,6 +58,8 @@ class PuckClient:
         self._pos_waiters: dict[int, deque[asyncio.Future[int]]] = {}
         self._task: asyncio.Task[None] | None = None
         self._listening = False
+        #: GET frames by (node, property id), built once (a poll sends the same one per cycle)
+        self._gets: dict[tuple[int, int], CanFrame] = {}
 
     # --- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -154,9 +156,13 @@ class PuckClient:
         """Send GET ``prop`` to ``node``; the returned future gets the value (not awaited)."""
         pid = self.prop_id(node, prop)
         fut: asyncio.Future[int] = asyncio.get_running_loop().create_future()
-        self._waiters.setdefault((node, pid), deque()).append(fut)
+        key = (node, pid)
+        self._waiters.setdefault(key, deque()).append(fut)
         try:
-            await self.send(make_get(node, pid))
+            frame = self._gets.get(key)
+            if frame is None:
+                frame = self._gets[key] = make_get(node, pid)  # raises for a bad node or id
+            await self.send(frame)
         except BaseException:
             self._forget(self._waiters, (node, pid), fut)
             raise

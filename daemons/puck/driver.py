@@ -164,10 +164,10 @@ class PuckDriver(StartupSteps):
         frame after activation, not from the first MODE poll that sees it -- as libbarrett
         programs have gravity compensation on before "Shift-Activate"."""
         tau = np.asarray(torques_nm, dtype=np.float64)
-        if tau.shape != (7,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (7,) or not np.isfinite(tau).all():  # np.all's reduction, without its wrapper
             raise ControlError(f"joint torques must be 7 finite values, got {tau!r}")
         self._pt = self.transmission.puck_torques(tau) if self.active or not gated else np.zeros(7)
-        for frame in make_wam_torques(list(self._pt)):
+        for frame in make_wam_torques(self._pt.tolist()):  # the same values as Python floats
             await self.client.send(frame)
         polls = self.cfg.safety_poll_cycles
         if polls and self.stats.cycles % polls == 0:
@@ -216,7 +216,7 @@ class PuckDriver(StartupSteps):
         if self.state != DriverState.READY:
             raise WamcellError(f"puck driver is {self.state.value}, not ready (start() or recover())")
         tau = np.asarray(torques_nm, dtype=np.float64)
-        if tau.shape != (7,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (7,) or not np.isfinite(tau).all():
             raise ControlError(f"joint torques must be 7 finite values, got {tau!r}")
         got, latency = await self._exchange()
         active = self.safety_mode == SafetyMode.ACTIVE
@@ -224,7 +224,7 @@ class PuckDriver(StartupSteps):
         self.book.update(got, latency, self._pt.tolist())
         st, cl = self.stats, self.client
         st.stale, st.bad_frames, st.broadcasts = cl.stale, cl.bad_frames, cl.broadcasts
-        for frame in make_wam_torques(list(self._pt)):
+        for frame in make_wam_torques(self._pt.tolist()):
             await self.client.send(frame)
         polls = self.cfg.safety_poll_cycles
         if polls and self.stats.cycles % polls == 0:
@@ -240,15 +240,15 @@ class PuckDriver(StartupSteps):
         self._cancel_poll()
         fut = await self.client.request(SAFETY_ID, "MODE")
         self._poll = fut
+        fut.add_done_callback(self._polled)
 
-        def done(f: asyncio.Future[int]) -> None:
-            if not f.cancelled() and f.exception() is None:
-                try:
-                    self._mode(f.result())
-                except DeviceError:
-                    self.client.bad_frames += 1
-
-        fut.add_done_callback(done)
+    def _polled(self, f: asyncio.Future[int]) -> None:
+        """The MODE poll's answer (or its cancellation)."""
+        if not f.cancelled() and f.exception() is None:
+            try:
+                self._mode(f.result())
+            except DeviceError:
+                self.client.bad_frames += 1
 
     def _cancel_poll(self) -> None:
         if self._poll is not None and not self._poll.done():
