@@ -55,14 +55,14 @@ def elbow_point(q: np.ndarray, along: float) -> np.ndarray:
 def _elbow_point(q: np.ndarray, tip: np.ndarray) -> np.ndarray:
     """:func:`elbow_point` with the point given as ``[0, 0, along, 1]``: the same products in
     the same order (``I @ A1 @ A2 @ A3 @ A4 @ tip``), the four DH matrices built in one array
-    from plain floats (one numpy call instead of four, no identity per sample)."""
-    rows = []
+    from a flat list of plain floats (one numpy call instead of four, no identity per sample)."""
+    values: list[float] = []
     for (offset, ca, sa, a, d), angle in zip(_DH4, q.tolist(), strict=True):
         th = angle + offset
         ct, st = math.cos(th), math.sin(th)
-        rows.append([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
-                     [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
-    m = np.array(rows)
+        values += (ct, -st * ca, st * sa, a * ct, st, ct * ca, -ct * sa, a * st,
+                   0.0, sa, ca, d, 0.0, 0.0, 0.0, 1.0)
+    m = np.array(values).reshape(4, 4, 4)
     result: np.ndarray = (((_EYE4 @ m[0]) @ m[1]) @ m[2]) @ m[3] @ tip
     return result[:3]
 
