@@ -52,7 +52,7 @@ from daemons.puck.startup import ARM, SAFETY_ID, DriverState, StartupSteps
 from wamcell.clock import Clock, SimClock, SimEventLoop
 from wamcell.errors import ControlError, DeviceError, LinkTimeout, SafetyFault, WamcellError
 from wamcell.links.base import CanLink
-from wamcell.protocols.puck import PositionReply, make_get, make_wam_torques, wrap22
+from wamcell.protocols.puck import make_get, make_wam_torques, wrap22
 from wamcell.protocols.puck.states import SafetyMode, Stat
 
 
@@ -110,12 +110,12 @@ class PuckDriver(StartupSteps):
         self._event("ready")
 
     # --- the control cycle -----------------------------------------------------------------
-    def _collect(self, reply: PositionReply, t: float) -> bool:
-        if not self._collecting or reply.sender not in ARM:
+    def _collect(self, sender: int, position: int, t: float) -> bool:
+        if not self._collecting or sender not in ARM:
             return False
-        if reply.sender in self._got:
+        if sender in self._got:
             self.stats.duplicates += 1
-        self._got[reply.sender] = reply.position
+        self._got[sender] = position
         if len(self._got) == len(ARM):
             self._t_last = t
             self._complete = True
@@ -164,10 +164,10 @@ class PuckDriver(StartupSteps):
         frame after activation, not from the first MODE poll that sees it -- as libbarrett
         programs have gravity compensation on before "Shift-Activate"."""
         tau = np.asarray(torques_nm, dtype=np.float64)
-        if tau.shape != (7,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (7,) or not np.isfinite(tau).all():  # np.all's reduction, without its wrapper
             raise ControlError(f"joint torques must be 7 finite values, got {tau!r}")
         self._pt = self.transmission.puck_torques(tau) if self.active or not gated else np.zeros(7)
-        for frame in make_wam_torques(list(self._pt)):
+        for frame in make_wam_torques(self._pt.tolist()):  # the same values as Python floats
             await self.client.send(frame)
         polls = self.cfg.safety_poll_cycles
         if polls and self.stats.cycles % polls == 0:
@@ -216,7 +216,7 @@ class PuckDriver(StartupSteps):
         if self.state != DriverState.READY:
             raise WamcellError(f"puck driver is {self.state.value}, not ready (start() or recover())")
         tau = np.asarray(torques_nm, dtype=np.float64)
-        if tau.shape != (7,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (7,) or not np.isfinite(tau).all():
             raise ControlError(f"joint torques must be 7 finite values, got {tau!r}")
         got, latency = await self._exchange()
         active = self.safety_mode == SafetyMode.ACTIVE
@@ -224,7 +224,7 @@ class PuckDriver(StartupSteps):
         self.book.update(got, latency, self._pt.tolist())
         st, cl = self.stats, self.client
         st.stale, st.bad_frames, st.broadcasts = cl.stale, cl.bad_frames, cl.broadcasts
-        for frame in make_wam_torques(list(self._pt)):
+        for frame in make_wam_torques(self._pt.tolist()):
             await self.client.send(frame)
         polls = self.cfg.safety_poll_cycles
         if polls and self.stats.cycles % polls == 0:
@@ -240,15 +240,15 @@ class PuckDriver(StartupSteps):
         self._cancel_poll()
         fut = await self.client.request(SAFETY_ID, "MODE")
         self._poll = fut
+        fut.add_done_callback(self._polled)
 
-        def done(f: asyncio.Future[int]) -> None:
-            if not f.cancelled() and f.exception() is None:
-                try:
-                    self._mode(f.result())
-                except DeviceError:
-                    self.client.bad_frames += 1
-
-        fut.add_done_callback(done)
+    def _polled(self, f: asyncio.Future[int]) -> None:
+        """The MODE poll's answer (or its cancellation)."""
+        if not f.cancelled() and f.exception() is None:
+            try:
+                self._mode(f.result())
+            except DeviceError:
+                self.client.bad_frames += 1
 
     def _cancel_poll(self) -> None:
         if self._poll is not None and not self._poll.done():

@@ -38,7 +38,7 @@ from emulators.wam_puck.motor import MotorPuck
 from emulators.wam_puck.plant import InertiaPlant
 from emulators.wam_puck.puck import Puck
 from emulators.wam_puck.safety import SafetyPuck
-from emulators.wam_puck.store import hand_defaults, motor_defaults
+from emulators.wam_puck.store import PropertyStore, hand_defaults, motor_defaults
 from emulators.wam_puck.timing import WireModel
 from wamcell.clock import Clock, SimClock
 from wamcell.config import from_mapping
@@ -105,12 +105,20 @@ class WamBusEmulator:
         #: host frames the listener heard, handled on the next loop turn (as the receiver
         #: task, woken by the first of them, would)
         self._heard_frames: deque[CanFrame] = deque()
+        #: while the heard frames of one loop turn are handled, a torque change is noted
+        #: (``_torques_due``) and applied once at the end of the batch (``_handle_heard``)
+        self._batching = False
+        self._torques_due = False
         self._handles: set[asyncio.TimerHandle] = set()
         self._tasks: list[asyncio.Task[None]] = []
         self._side_tasks: set[asyncio.Task[None]] = set()
         self._stopped = asyncio.Event()
         self._bus_off_reported = False
         self.devices: dict[int, Puck] = {}
+        #: group → the devices in it, in device order (``_in_group``), and the
+        #: ``PropertyStore.edits`` it was made at (GRPA/B/C live in the stores)
+        self._groups: dict[int, tuple[Puck, ...]] = {}
+        self._groups_at = -1
         self._build(wrench)
 
     # --- construction -------------------------------------------------------------------
@@ -161,7 +169,8 @@ class WamBusEmulator:
         self._handles.add(handle)
 
     def fault(self, kind: str, node: int) -> FaultConfig | None:
-        return self.faults.active(kind, node, self.now())
+        faults = self.faults
+        return None if faults.empty else faults.active(kind, node, self.now())
 
     # --- physics (see ArmModel) --------------------------------------------------------------
     def motor_counts(self) -> np.ndarray:
@@ -175,6 +184,9 @@ class WamBusEmulator:
         self.arm.advance(now)
 
     def _torques_changed(self) -> None:
+        if self._batching:
+            self._torques_due = True
+            return
         self.arm.torques_changed()
 
     # --- running -----------------------------------------------------------------------------
@@ -249,10 +261,22 @@ class WamBusEmulator:
             asyncio.get_running_loop().call_soon(self._handle_heard)
 
     def _handle_heard(self) -> None:
+        """The frames heard since the last turn, in order; the motor torques they change are
+        applied once, after the last: the frames of a turn share one simulated instant, at
+        which the plant is stepped at most once (a port syncs to the instant's substep, then
+        finds it done), so only the last torques of the instant act -- as when each frame set
+        them (a cycle's two torque frames: one setting instead of two)."""
         frames = self._heard_frames
-        while frames and self._paced_link is not None:
-            self.on_frame(frames[0])
-            frames.popleft()
+        self._batching = True
+        try:
+            while frames and self._paced_link is not None:
+                self.on_frame(frames[0])
+                frames.popleft()
+        finally:
+            self._batching = False
+            if self._torques_due:
+                self._torques_due = False
+                self.arm.torques_changed()
 
     def _link_ended(self, exc: LinkError) -> None:
         """The listened link closed: queued frames are dropped and the run ends, as the
@@ -340,6 +364,7 @@ class WamBusEmulator:
         if link is None:
             return
         self._emitting = True
+        faults = self.faults
         try:
             while self._heap:
                 due = self._heap[0][0]
@@ -348,7 +373,7 @@ class WamBusEmulator:
                     self._next = asyncio.get_running_loop().call_later(due - now, self._emit_due)
                     return
                 _, _, frame = heapq.heappop(self._heap)
-                if self.faults.active("bus_off", 0, self.now()) is not None:
+                if not faults.empty and faults.active("bus_off", 0, self.now()) is not None:
                     self.stats["bus_off_lost"] += 1
                     continue
                 self.advance(self.now())
@@ -374,14 +399,16 @@ class WamBusEmulator:
     def on_frame(self, frame: CanFrame) -> None:
         """Handle one frame from the wire (public for direct-call tests)."""
         now = self.now()
-        if self.faults.active("bus_off", 0, now) is not None:
-            self.stats["bus_off_lost"] += 1
-            self._report_bus_off()
-            return
-        directed_to = 0 if frame.can_id & (GROUP_FLAG | FROM_MASK) else frame.can_id
-        if self.faults.take("tx_loss", directed_to, frame.data[0] & 0x7F if frame.data else -1, now):
-            self.stats["tx_lost"] += 1
-            return
+        faults = self.faults
+        if not faults.empty:
+            if faults.active("bus_off", 0, now) is not None:
+                self.stats["bus_off_lost"] += 1
+                self._report_bus_off()
+                return
+            directed_to = 0 if frame.can_id & (GROUP_FLAG | FROM_MASK) else frame.can_id
+            if faults.take("tx_loss", directed_to, frame.data[0] & 0x7F if frame.data else -1, now):
+                self.stats["tx_lost"] += 1
+                return
         self.advance(now)
         self.wire.observe(frame, now)
         if self.log is not None:
@@ -397,11 +424,24 @@ class WamBusEmulator:
             return
         self._dispatch(req, now)
 
-    def _targets(self, dest: int, group: bool) -> list[Puck]:
-        """The devices that listen to ``dest`` (``Puck.listens``, inlined: per host frame)."""
+    def _targets(self, dest: int, group: bool) -> tuple[Puck, ...]:
+        """The devices that listen to ``dest`` (``Puck.listens``, in device order)."""
         if group:
-            return [d for d in self.devices.values() if dest in d.groups]
-        return [d for d in self.devices.values() if dest == d.node]
+            return self._in_group(dest)
+        d = self.devices.get(dest)
+        return (d,) if d is not None and d.node == dest else ()
+
+    def _in_group(self, group: int) -> tuple[Puck, ...]:
+        """The devices with ``group`` among their GRPA/B/C, in device order: from a table made
+        per group and kept until a property store changes (``PropertyStore.edits``), instead
+        of asking every device per frame."""
+        if self._groups_at != PropertyStore.edits:
+            self._groups = {}
+            self._groups_at = PropertyStore.edits
+        members = self._groups.get(group)
+        if members is None:
+            members = self._groups[group] = tuple(d for d in self.devices.values() if group in d.groups)
+        return members
 
     def _dispatch(self, req: GetRequest | SetRequest | TorqueCommand, now: float) -> None:
         if isinstance(req, TorqueCommand):
@@ -426,6 +466,18 @@ class WamBusEmulator:
         self._torques_changed()
 
     def _send_replies(self, replies: list[CanFrame], now: float) -> None:
+        if self.faults.empty:  # nothing to drop, delay, corrupt or duplicate: all ready at once
+            t = now + self.wire.latency
+            ready = [(t, frame) for frame in replies]
+        else:
+            ready = self._faulted(replies, now)
+        for due, frame in self.wire.schedule(ready):
+            self.stats["replies"] += 1
+            self._queue(due if self.cfg.timing.enabled else now, frame)
+
+    def _faulted(self, replies: list[CanFrame], now: float) -> list[tuple[float, CanFrame]]:
+        """The replies that the fault set lets through, each with its ready time, s; delayed
+        ones are queued for their own later time here."""
         ready: list[tuple[float, CanFrame]] = []
         for original in replies:
             frame = original
@@ -455,9 +507,7 @@ class WamBusEmulator:
                     self._queue(t + delay.value + self.wire.duration(frame), frame)
                 else:
                     ready.append((t, frame))
-        for due, frame in self.wire.schedule(ready):
-            self.stats["replies"] += 1
-            self._queue(due if self.cfg.timing.enabled else now, frame)
+        return ready
 
     def _overhear(self, frame: CanFrame) -> None:
         """Our own (or another node's) puck→group frame reaches the pucks in that group."""
@@ -465,8 +515,10 @@ class WamBusEmulator:
             return
         group, sender = frame.can_id & 0x1F, (frame.can_id & FROM_MASK) >> 5
         is_set = len(frame.data) in (4, 6) and bool(frame.data[0] & 0x80) and group in (0, 1, 2, 4, 5)
-        for d in self.devices.values():
-            if d.node != sender and group in d.groups:
+        # the members are taken before the first is told: what a device does with the frame
+        # changes its own store at most, and its membership was read already
+        for d in self._in_group(group):
+            if d.node != sender:
                 try:
                     if is_set and d.obeys_groups:
                         d.on_set(frame.data[0] & 0x7F, int.from_bytes(frame.data[2:], "little", signed=True))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Final
 
 from wamcell.errors import ProtocolError
-from wamcell.protocols.frame import CanFrame
+from wamcell.protocols.frame import CanFrame, checked_frame
 from wamcell.protocols.puck.ids import FROM_MASK, GROUP_FLAG, MAX_NODE, Group
 
 POSITION_BITS: Final = 22
@@ -103,7 +103,7 @@ def make_position_reply(
     data = pack_position(counts, marker)
     if secondary is not None:
         data += pack_position(secondary, marker)
-    return CanFrame(can_id, data)
+    return checked_frame(can_id, data)  # a table id, 3 or 6 bytes
 
 
 def _unpack22(d: bytes, i: int) -> int:
@@ -126,6 +126,24 @@ def parse_position(frame: CanFrame) -> PositionReply:
     if n == 6:
         return PositionReply((can_id & FROM_MASK) >> 5, _unpack22(d, 0), _unpack22(d, 3), group)
     raise ProtocolError(f"position reply 0x{can_id:03X} has DLC {n}; expected 3 or 6")
+
+
+#: id bits a group-3 position reply has set: GROUP_FLAG and destination 3 (FROM must be != 0)
+_GROUP3: Final = GROUP_FLAG | Group.MOTOR_POSITION
+_TO_GROUP: Final = GROUP_FLAG | 0x1F
+
+
+def position_of(frame: CanFrame) -> tuple[int, int]:
+    """``(sender, position)`` of :func:`parse_position`, without building the reply value:
+    the per-frame entry for who reads only those two (the host's collection of a cycle, the
+    safety puck's overhearing). A DLC-3 group-3 reply is decoded here from the id and bytes;
+    any other frame goes through :func:`parse_position` (same values, same errors)."""
+    can_id, d = frame.can_id, frame.data
+    if len(d) == 3 and can_id & _TO_GROUP == _GROUP3 and can_id & FROM_MASK:
+        v = (d[0] & 0x3F) << 16 | d[1] << 8 | d[2]
+        return (can_id & FROM_MASK) >> 5, v - (1 << 22) if v & _P_SIGN else v
+    reply = parse_position(frame)
+    return reply.sender, reply.position
 
 
 # --- torques -----------------------------------------------------------------------------
@@ -173,7 +191,8 @@ def make_torques(group: int, torques: Sequence[float], *, prop_id: int = TORQUE_
     for i in range(TORQUE_SLOTS):
         s = torque_slot(torques[i]) if i < n else 0
         word = word << 14 | (s & _T_MASK)
-    return CanFrame(GROUP_FLAG | group, bytes((prop_id | 0x80,)) + word.to_bytes(7, "big"))
+    # group and prop_id checked above: an 11-bit id and 8 bytes
+    return checked_frame(GROUP_FLAG | group, bytes((prop_id | 0x80,)) + word.to_bytes(7, "big"))
 
 
 def unpack_torques(data: bytes) -> tuple[int, int, int, int]:
