@@ -17,8 +17,7 @@ from collections.abc import Callable
 
 from wamcell.clock import Clock
 from wamcell.errors import LinkClosed, LinkError, LinkTimeout, ProtocolError
-from wamcell.links.base import CanLink
-from wamcell.links.memory import MemoryCanLink
+from wamcell.links.base import CanLink, ListeningLink
 from wamcell.protocols.frame import CanFrame
 from wamcell.protocols.puck import (
     SAFETY_BROADCAST_ID,
@@ -63,12 +62,13 @@ class PuckClient:
 
     # --- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
-        """Start receiving: a task reading the link, or on an in-memory link a listener that
-        handles each frame as it is delivered (the same handling at the same instant, without
-        a task woken per frame)."""
+        """Start receiving: a task reading the link, or on a link that can be listened to (the
+        in-memory bus's, :class:`~wamcell.links.base.ListeningLink`) a listener that handles
+        each frame as it is delivered (the same handling at the same instant, without a task
+        woken per frame)."""
         if self._task is not None or self._listening:
             return
-        if isinstance(self.link, MemoryCanLink) and self.link.inbox.capacity is None:
+        if isinstance(self.link, ListeningLink) and self.link.listenable:
             self.link.listen(self._on_frame, self._ended)
             self._listening = True
         else:
@@ -76,7 +76,7 @@ class PuckClient:
 
     async def aclose(self) -> None:
         if self._listening:
-            assert isinstance(self.link, MemoryCanLink)
+            assert isinstance(self.link, ListeningLink)
             self.link.unlisten()
             self._listening = False
         if self._task is not None:

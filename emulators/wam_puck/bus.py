@@ -43,8 +43,7 @@ from emulators.wam_puck.timing import WireModel
 from wamcell.clock import Clock, SimClock
 from wamcell.config import from_mapping
 from wamcell.errors import ConfigError, LinkError, ProtocolError
-from wamcell.links.base import CanLink
-from wamcell.links.memory import MemoryCanLink
+from wamcell.links.base import CallbackLink, CanLink, ImmediateLink
 from wamcell.protocols.frame import CanFrame
 from wamcell.protocols.puck import GetRequest, SetRequest, TorqueCommand, make_set, parse_host_frame
 from wamcell.protocols.puck.ids import DEST_MASK, FROM_MASK, GROUP_FLAG, NODE_ID_BITS, Group, Node
@@ -97,7 +96,9 @@ class WamBusEmulator:
         self._wakeup: asyncio.Future[None] | None = None
         #: on an immediate in-memory link, paced replies go out from loop callbacks (no sender
         #: task): the one pending pass (call_soon or the head's timer), and whether one runs
-        self._paced_link: MemoryCanLink | None = None
+        self._paced_link: CallbackLink | None = None
+        #: the link's send_nowait where it delivers at once (unpaced bursts), found in run()
+        self._nowait: Callable[[CanFrame], None] | None = None
         self._next: asyncio.Handle | None = None
         self._next_soon = False
         self._emitting = False
@@ -200,7 +201,9 @@ class WamBusEmulator:
         self.safety.power_up()
         self._torques_changed()
         link = self.link
-        if self.cfg.timing.pace and isinstance(link, MemoryCanLink) and link.immediate:
+        # capability checks once (a runtime Protocol's isinstance takes tens of µs)
+        self._nowait = link.send_nowait if isinstance(link, ImmediateLink) and link.immediate else None
+        if self.cfg.timing.pace and isinstance(link, CallbackLink) and link.immediate and link.listenable:
             # no tasks: host frames heard by a listener, replies sent from loop callbacks
             self._paced_link = link
             link.listen(self._heard, self._link_ended)
@@ -330,8 +333,7 @@ class WamBusEmulator:
         """Unpaced: the replies a request made go out at once, from the receiving task, as one
         burst (no hop through the sender task; the wire model has still reckoned their times).
         On an immediate in-memory link (a served bus) each is delivered without a coroutine."""
-        link = self.link
-        nowait = link.send_nowait if isinstance(link, MemoryCanLink) and link.immediate else None
+        link, nowait = self.link, self._nowait
         while self._heap:
             _, _, frame = heapq.heappop(self._heap)
             if self.faults.active("bus_off", 0, self.now()) is not None:

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from typing import Protocol, runtime_checkable
 
+from wamcell.errors import LinkError
 from wamcell.protocols.frame import CanFrame
 
 
@@ -26,6 +27,47 @@ class CanLink(Protocol):
     def __aiter__(self) -> AsyncIterator[CanFrame]: ...
 
     async def aclose(self) -> None: ...
+
+
+@runtime_checkable
+class ListeningLink(Protocol):
+    """Optional beside :class:`CanLink`: a link that can hand each frame to a function as it is
+    delivered, in the sender's call, instead of queueing it for ``recv`` (no task woken per
+    frame). The in-memory bus's nodes have it; a caller checks ``isinstance(link,
+    ListeningLink) and link.listenable`` and reads with ``async for`` otherwise.
+
+    * ``listenable``: whether :meth:`listen` may be called now (an open link that cannot fall
+      behind: a node with a bounded inbox is read, so that overruns drop frames as they would);
+    * ``listen(on_frame, on_end)``: frames already queued go first, then each as delivered;
+      ``on_end(exc)`` once when the link closes; ``on_frame`` must not raise nor send on it;
+    * ``unlisten()``: queue frames again.
+    """
+
+    @property
+    def listenable(self) -> bool: ...
+
+    def listen(self, on_frame: Callable[[CanFrame], None],
+               on_end: Callable[[LinkError], None]) -> None: ...
+
+    def unlisten(self) -> None: ...
+
+
+@runtime_checkable
+class ImmediateLink(Protocol):
+    """Optional beside :class:`CanLink`: a link whose send can deliver at once, from a plain
+    callback. ``immediate``: whether it does (no wire model to wait for); then
+    ``send_nowait(frame)`` is what ``await send(frame)`` does, without a coroutine."""
+
+    @property
+    def immediate(self) -> bool: ...
+
+    def send_nowait(self, frame: CanFrame) -> None: ...
+
+
+@runtime_checkable
+class CallbackLink(ListeningLink, ImmediateLink, Protocol):
+    """Both: a link a device can serve entirely from loop callbacks (heard by a listener,
+    answered with ``send_nowait``)."""
 
 
 @runtime_checkable

@@ -191,6 +191,11 @@ class MemoryCanLink:
         return f"<MemoryCanLink {self.bus.name}/{self.name}{' closed' if self.closed else ''}>"
 
     @property
+    def listenable(self) -> bool:
+        """Whether :meth:`listen` may be called: open, and no ``rx_capacity`` (see there)."""
+        return not self.closed and self.inbox.capacity is None
+
+    @property
     def immediate(self) -> bool:
         """Whether a send delivers at once (no ``bit_rate`` wire model): then
         :meth:`send_nowait` may be called from a plain callback, without a task."""

@@ -402,3 +402,39 @@ async def test_a_listener_gets_every_frame_as_it_is_delivered() -> None:
     bounded = bus.attach("c", rx_capacity=4)
     with pytest.raises(ValueError, match="rx_capacity"):
         bounded.listen(got.append, ends.append)  # type: ignore[arg-type]
+
+
+async def test_a_memory_node_has_the_callback_capabilities_a_plain_link_lacks() -> None:
+    """Who listens or sends without a coroutine asks the link (base.ListeningLink /
+    ImmediateLink), not its type: a node says when it can; a wrapped one has neither."""
+    from can_support import PlainLink
+
+    from wamcell.links.base import CallbackLink, ImmediateLink, ListeningLink
+
+    bus, wired = MemoryBus(), MemoryBus(bit_rate=1_000_000)
+    a, bounded, slow = bus.attach("a"), bus.attach("bounded", rx_capacity=4), wired.attach("slow")
+    assert isinstance(a, CallbackLink) and a.listenable and a.immediate
+    assert isinstance(bounded, ListeningLink) and not bounded.listenable  # read, so it can overrun
+    assert isinstance(slow, ImmediateLink) and not slow.immediate  # its sends wait for the wire
+    plain = PlainLink(a)
+    assert isinstance(plain, CanLink)
+    assert not isinstance(plain, ListeningLink) and not isinstance(plain, ImmediateLink)
+    await a.aclose()
+    assert not a.listenable
+    await bus.aclose()
+    await wired.aclose()
+
+
+async def test_the_puck_client_listens_only_where_the_link_can_be_listened_to() -> None:
+    from can_support import PlainLink
+
+    from daemons.puck.client import PuckClient
+
+    bus = MemoryBus()
+    for link, listens in ((bus.attach("open"), True), (bus.attach("bounded", rx_capacity=8), False),
+                          (PlainLink(bus.attach("wrapped")), False)):
+        client = PuckClient(link, SimClock())
+        client.start()
+        assert client._listening is listens and (client._task is None) is listens
+        await client.aclose()
+    await bus.aclose()
