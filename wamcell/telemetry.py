@@ -43,6 +43,8 @@ from mcap.writer import CompressionType, Writer
 from wamcell.errors import ProtocolError
 
 #: ros1 type -> struct code
+_F64 = np.dtype(np.float64)
+
 _CODES = {"float64": "d", "float32": "f", "uint32": "I", "int32": "i", "uint8": "B", "int64": "q"}
 
 
@@ -91,11 +93,36 @@ class Layout:
         return tuple((f.name, f.count, f.type in ("float64", "float32"), struct.Struct("<" + _CODES[f.type]))
                      for f in self.fields)
 
+    @functools.cached_property
+    def _struct(self) -> struct.Struct:
+        return struct.Struct(self.fmt)
+
     def encode(self, values: Mapping[str, float | Sequence[float] | npt.NDArray[np.float64]]) -> bytes:
         """Pack one message; every field must be present with its count of values.
 
-        float64 arrays go out as their little-endian bytes (no per-value Python objects);
-        the bytes are those of one ``struct.pack(self.fmt, ...)`` of all values."""
+        All values go into one ``struct.pack(self.fmt, ...)`` (arrays as their ``tolist()``
+        floats: a float64 packs to its own 8 little-endian bytes, NaN payloads and signed
+        zeros kept). Bytes: :meth:`encode_fields`, the field-by-field packing, holds them."""
+        flat: list[float | int] = []
+        add, extend = flat.append, flat.extend
+        for name, count, real, _ in self._plan:
+            v = values[name]
+            if count == 1:
+                add(float(v) if real else int(v))  # type: ignore[arg-type]
+                continue
+            if real and type(v) is np.ndarray and v.dtype is _F64 and v.shape == (count,):
+                extend(v.tolist())  # the common case: no conversion, no view
+                continue
+            seq = np.asarray(v, dtype=np.float64).ravel()
+            if seq.size != count:
+                raise ValueError(f"{self.name}.{name}: {seq.size} values, expected {count}")
+            extend(seq.tolist() if real else seq.astype(int).tolist())
+        return self._struct.pack(*flat)
+
+    def encode_fields(self, values: Mapping[str, float | Sequence[float] | npt.NDArray[np.float64]]
+                      ) -> bytes:
+        """:meth:`encode` field by field (float64 arrays as their ``tobytes``): the plain form
+        its one pack is held to."""
         parts: list[bytes] = []
         for name, count, real, one in self._plan:
             v = values[name]
