@@ -44,6 +44,10 @@ def _public_solve(a: Matrix, b: Vector) -> Vector:  # pragma: no cover - other n
         return np.full(np.shape(b), np.nan)
 
 
+#: ``ndarray.sum()`` without its Python wrapper: ``_methods._sum`` hands the array to this very
+#: reduction, so ``_add_reduce(x, None)`` (all axes, numpy's pairwise order) is the same number
+_add_reduce = np.add.reduce
+
 _SOLVE_VECTOR = _pick_solver("solve1", np.array([1.0, 2.0]))
 _SOLVE_MATRIX = _pick_solver("solve", np.array([[1.0, 0.0], [2.0, 1.0]]))
 
@@ -52,7 +56,7 @@ def solve(a: Matrix, b: Vector) -> Vector:
     """x with a x = b for a square float64 matrix a and a vector or matrix b; ControlError if
     a is singular."""
     x = _SOLVE_VECTOR(a, b) if b.ndim == 1 else _SOLVE_MATRIX(a, b)
-    if not math.isfinite(float(x.sum())):
+    if not math.isfinite(float(_add_reduce(x, None))):
         raise ControlError("singular linear system in the control law")
     return x
 
@@ -80,7 +84,7 @@ def eigh(a: Matrix) -> tuple[Vector, Matrix]:
     as columns): the same numbers; LinAlgError from numpy where it does not converge."""
     if _EIGH is not None:
         w, v = _EIGH(a)
-        if math.isfinite(float(w.sum())):
+        if math.isfinite(float(_add_reduce(w, None))):
             return w, v
     w, v = np.linalg.eigh(a)  # the public function: raises where LAPACK did not converge
     return np.asarray(w), np.asarray(v)

@@ -22,11 +22,13 @@ So the tick index ``k`` always equals the release point's number, and a controll
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from wamcell.clock import Clock
 from wamcell.errors import ConfigError
@@ -81,21 +83,31 @@ class Running:
 
 class Samples:
     """The last ``size`` samples (preallocated: adding allocates nothing) and their
-    percentiles, for figures a running mean hides (p50, p99)."""
+    percentiles, for figures a running mean hides (p50, p99).
 
-    __slots__ = ("_a", "n")
+    The samples are kept in an ``array.array`` of doubles: storing a float there is a C
+    assignment, where a numpy item assignment converts through a numpy scalar (~10 samples
+    per arm and cycle); the percentiles read the same doubles through a numpy view."""
+
+    __slots__ = ("_a", "_size", "n")
 
     def __init__(self, size: int = 100_000) -> None:
-        self._a = np.zeros(size)
+        self._a = array.array("d", bytes(8 * size))
+        self._size = size
         self.n = 0
 
     def add(self, x: float) -> None:
-        self._a[self.n % self._a.size] = x
-        self.n += 1
+        n = self.n
+        self._a[n % self._size] = x
+        self.n = n + 1
+
+    def values(self) -> npt.NDArray[np.float64]:
+        """The samples kept, s (oldest first until the window wraps, then in ring order)."""
+        return np.frombuffer(self._a, dtype=np.float64)[:min(self.n, self._size)]
 
     def percentiles_us(self, prefix: str) -> dict[str, float]:
         """``{prefix_p50_us, prefix_p99_us, prefix_max_us}`` of the samples kept (s → µs)."""
-        a = self._a[:min(self.n, self._a.size)]
+        a = self.values()
         if not a.size:
             return {}
         p50, p99 = np.percentile(a, (50, 99))

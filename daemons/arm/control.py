@@ -68,6 +68,8 @@ class ImpedanceLaw:
         self.solo = CellArm(csd, 0, Grasp((np.eye(4),)), ObjectParams(0.0, np.zeros((3, 3))),
                             wam=self.coop.wam, home_offset=scenario.rail.station_offset_m)
         self._object_tool = poses[index]
+        #: ^O_T T⁻¹, the tool seen from the object: constant, so inverted once (not per cycle)
+        self._tool_from_object = frames.inverse(self._object_tool)
         r = scenario.rail
         self._rail_limits = RailLimits(0.0, r.track_m, r.boundary_zone_m, r.boundary_stiffness)
         c = scenario.control  # friction compensation (5.1), chapter 5's proposal; none by default
@@ -149,10 +151,10 @@ class ImpedanceLaw:
         d = cmd.diagnostics
         if inp.cooperative:
             pose = d.used.pose
-            tool = pose @ frames.inverse(self._object_tool)
+            tool = pose @ self._tool_from_object
         else:
             tool = d.used.pose
-            pose = tool @ frames.inverse(self._object_tool)
+            pose = tool @ self._tool_from_object
         j = self.coop.wam.jacobian(inp.q[1:])
         tel = {
             "x6": np.concatenate((pose[:3, 3], frames.matrix_rpy(pose[:3, :3]))),
@@ -162,7 +164,7 @@ class ImpedanceLaw:
         }
         own = d.estimate
         if not inp.cooperative:  # the solo view estimates the tool: move it to the object
-            own_pose = own.pose @ frames.inverse(self._object_tool)
+            own_pose = own.pose @ self._tool_from_object
             r = own_pose[:3, 3] - own.pose[:3, 3]
             w = own.twist[3:]
             own = ObjectEstimate(own_pose, np.concatenate((own.twist[:3] + frames.cross(w, r), w)))

@@ -56,6 +56,7 @@ from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
+from controller import fastmath
 from controller.object_pose import ObjectTarget
 from daemons.arm import task
 from daemons.arm.ports import Law, LawInput, LawOutput, PeerRecord, PeerView, Pucks, Rail, Ring, Vector
@@ -421,7 +422,8 @@ class ArmDaemon:
         await self.pucks.send_torques(out.tau)
         t_d = clock()
         ph["torques"].add(t_d - t_c)
-        self._rail_target = float(np.clip(out.rail_target, 0.0, self.scenario.rail.track_m))
+        # np.clip's ufunc without its wrappers (a float went through asarray and _wrapit): the same value
+        self._rail_target = float(fastmath.clip(out.rail_target, 0.0, self.scenario.rail.track_m))
         self._rail_send()
         t_e = clock()
         ph["rail"].add(t_e - t_d)

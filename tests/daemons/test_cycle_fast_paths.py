@@ -3,7 +3,11 @@ for bit (issue 13):
 
 * ``Layout.encode`` (one ``struct.pack`` of every value) against ``Layout.encode_fields`` (the
   field-by-field packing), NaN payloads, signed zeros and every field type included, and the
-  same errors for a wrong count, a missing field or an integer out of range.
+  same errors for a wrong count, a missing field or an integer out of range;
+* ``Samples`` (doubles in an ``array.array``) against a numpy ring of the same size;
+* ``fastmath``'s finiteness sum (``np.add.reduce`` without ``ndarray.sum``'s wrapper), and the
+  daemon's rail clip (``fastmath.clip`` on a float) against ``np.clip``;
+* the arm law's tool-from-object transform, inverted once, against ``frames.inverse``.
 """
 
 from __future__ import annotations
@@ -14,7 +18,11 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from controller import fastmath, frames
+from daemons.arm.control import ImpedanceLaw
+from daemons.loop import Samples
 from daemons.telemetry import ARM_CYCLE, CELL_TRUTH, Field, Layout
+from wamcell.scenario import load_named
 
 #: every type the layouts know, as scalars and arrays
 MIXED = Layout("t/Mixed", (
@@ -91,3 +99,70 @@ def test_one_pack_refuses_what_the_plain_packing_refuses() -> None:
             ARM_CYCLE.encode(bad)
     with pytest.raises(ValueError, match=r"ArmCycle\.e: 5 values, expected 6"):
         ARM_CYCLE.encode(short)
+
+
+class _NumpySamples:
+    """The plain form: the same window in a numpy array."""
+
+    def __init__(self, size: int) -> None:
+        self.a, self.n = np.zeros(size), 0
+
+    def add(self, x: float) -> None:
+        self.a[self.n % self.a.size] = x
+        self.n += 1
+
+    def values(self) -> np.ndarray:
+        return self.a[:min(self.n, self.a.size)]
+
+
+def test_samples_keep_the_doubles_a_numpy_ring_keeps() -> None:
+    rng = np.random.default_rng(34)
+    for size, n in ((1, 5), (100, 37), (100, 100), (100, 251), (1000, 5000)):
+        fast, plain = Samples(size), _NumpySamples(size)
+        for x in rng.normal(size=n) * 1e-4:
+            fast.add(float(x))
+            plain.add(float(x))
+        fast.add(np.float64(ODD[0]))  # numpy scalars and odd doubles stored as they are
+        plain.add(np.float64(ODD[0]))
+        fast.add(-0.0)
+        plain.add(-0.0)
+        assert fast.n == plain.n and fast.values().tobytes() == plain.values().tobytes()
+    empty = Samples(10)
+    assert empty.percentiles_us("x") == {} and empty.values().size == 0
+
+
+def test_sample_percentiles_are_those_of_the_numpy_ring() -> None:
+    rng = np.random.default_rng(35)
+    fast, plain = Samples(300), _NumpySamples(300)
+    for x in rng.exponential(size=1000) * 1e-3:
+        fast.add(float(x))
+        plain.add(float(x))
+    p50, p99 = np.percentile(plain.values(), (50, 99))
+    assert fast.percentiles_us("c") == {"c_p50_us": float(p50) * 1e6, "c_p99_us": float(p99) * 1e6,
+                                        "c_max_us": float(plain.values().max()) * 1e6}
+
+
+def test_the_finiteness_sum_is_ndarray_sum() -> None:
+    rng = np.random.default_rng(36)
+    for shape in ((6,), (7,), (8,), (6, 7), (6, 6), (200,)):
+        for scale in (1.0, 1e150, 1e307):  # 1e307: sums that overflow to inf like numpy's
+            x = rng.normal(size=shape) * scale
+            with np.errstate(over="ignore", invalid="ignore"):
+                got, want = fastmath._add_reduce(x, None), x.sum()
+            assert np.asarray(got).tobytes() == np.asarray(want).tobytes()
+
+
+def test_the_rail_clip_is_np_clip() -> None:
+    rng = np.random.default_rng(37)
+    track = 1.8
+    xs = [*rng.normal(size=500), *ODD, -0.0, 0.0, track, np.nextafter(track, 3.0)]
+    for x in xs:
+        got = float(fastmath.clip(float(x), 0.0, track))
+        want = float(np.clip(float(x), 0.0, track))
+        assert struct.pack("<d", got) == struct.pack("<d", want)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_the_tool_from_object_transform_is_the_inverse_of_the_grasp(side: str) -> None:
+    law = ImpedanceLaw(load_named("insertion"), side)
+    assert law._tool_from_object.tobytes() == frames.inverse(law._object_tool).tobytes()
