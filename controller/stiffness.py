@@ -42,6 +42,7 @@ class TimeVaryingStiffness:
     fmax: Vector
     xi: Vector
     _neg_inv_xi: Vector = field(init=False, repr=False)
+    _k0: Vector = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fmax", _vec6("fmax", self.fmax, positive=False))
@@ -49,6 +50,9 @@ class TimeVaryingStiffness:
         neg_inv = -1.0 / self.xi
         neg_inv.flags.writeable = False
         object.__setattr__(self, "_neg_inv_xi", neg_inv)
+        k0 = self.fmax / self.xi  # (2.28), the numbers of k0, once (tangent is per cycle)
+        k0.flags.writeable = False
+        object.__setattr__(self, "_k0", k0)
 
     @property
     def k0(self) -> Vector:
@@ -69,7 +73,7 @@ class TimeVaryingStiffness:
 
     def tangent(self, e: Vector) -> Vector:
         """dF/de = K0 exp(-|e|/ξ): the incremental stiffness at error e."""
-        return np.asarray(self.k0 * np.exp(np.abs(e) * self._neg_inv_xi))
+        return np.asarray(self._k0 * np.exp(np.abs(e) * self._neg_inv_xi))
 
 
 @dataclass(frozen=True, eq=False)

@@ -169,6 +169,11 @@ class CartesianTrajectory:
 
     def sample(self, t: float) -> ObjectTarget:
         """The desired pose (A.13), twist and acceleration at time t, station frame."""
+        return self.sample_and_position(t)[0]
+
+    def sample_and_position(self, t: float) -> tuple[ObjectTarget, Vector]:
+        """:meth:`sample` and the [x y z roll pitch yaw] position it was made from (the
+        ``path.sample(t)[0]`` a caller would compute again), from one evaluation of the path."""
         rows = self.path.sample_rows(t)
         p, v, a = rows.tolist()
         omega, alpha = frames.rpy_rates_to_angular(p[3:], v[3:], a[3:])
@@ -176,7 +181,7 @@ class CartesianTrajectory:
         pose[:3, :3] = pin.rpy.rpyToMatrix(p[3], p[4], p[5])
         pose[:3, 3] = rows[0, :3]
         pose[3] = (0.0, 0.0, 0.0, 1.0)
-        return ObjectTarget(pose, np.array(v[:3] + omega), np.array(a[:3] + alpha))
+        return ObjectTarget(pose, np.array(v[:3] + omega), np.array(a[:3] + alpha)), rows[0]
 
 
 @dataclass(frozen=True, eq=False)

@@ -428,9 +428,10 @@ class ArmDaemon:
         t_e = clock()
         ph["rail"].add(t_e - t_d)
         own_pose, own_twist = out.own if out.own is not None else (out.x, np.zeros(6))
-        await self.ring.publish(PeerRecord(
-            self.side, k, t, self.status.state, tuple(out.tool.ravel()), tuple(own_pose.ravel()),
-            self._trigger_at if self.leader else None, twist=tuple(own_twist)))
+        await self.ring.publish(PeerRecord(  # plain floats (tolist): no numpy scalar per value
+            self.side, k, t, self.status.state, tuple(out.tool.ravel().tolist()),
+            tuple(own_pose.ravel().tolist()), self._trigger_at if self.leader else None,
+            twist=tuple(np.asarray(own_twist, dtype=np.float64).tolist())))
         t_f = clock()
         ph["ring"].add(t_f - t_e)
         self._record(tick, q, qd, out, rail_m=rail_m, peer_age=peer.age_s if peer else float("inf"))
@@ -480,9 +481,9 @@ class ArmDaemon:
         self._rail_send()
         t_e = clock()
         ph["rail"].add(t_e - t_d)
-        eye = tuple(np.eye(4).ravel())
-        await self.ring.publish(PeerRecord(self.side, tick.k, t, self.status.state, tuple(out.tool.ravel()),
-                                           eye, None))
+        eye = tuple(np.eye(4).ravel().tolist())
+        await self.ring.publish(PeerRecord(self.side, tick.k, t, self.status.state,
+                                           tuple(out.tool.ravel().tolist()), eye, None))
         t_f = clock()
         ph["ring"].add(t_f - t_e)
         self._record(tick, q, qd, out, rail_m=rail_m, peer_age=peer.age_s if peer else float("inf"))

@@ -53,6 +53,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+from collections.abc import Sequence
 from types import TracebackType
 
 import numpy as np
@@ -93,7 +94,20 @@ def matrix_to_pose(m: Vector) -> tuple[tuple[float, float, float], tuple[float, 
     return _matrix_to_pose_array(m)
 
 
-def _matrix_to_pose_floats(m: list[list[float]]
+def flat_to_pose(flat: Sequence[float]
+                 ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    """:func:`matrix_to_pose` of a 4x4 row-major transform given as its 16 values (a
+    :class:`PeerRecord`'s ``tool`` and ``object``): the same numbers. Plain floats (the
+    daemon's ``tolist()``) go to the float path as they are, without an array and its rows."""
+    if len(flat) == 16 and all(type(v) is float for v in flat):
+        with contextlib.suppress(ZeroDivisionError):
+            fast = _matrix_to_pose_floats((flat[0:4], flat[4:8], flat[8:12]))
+            if fast is not None:
+                return fast
+    return matrix_to_pose(np.asarray(flat, dtype=np.float64).reshape(4, 4))
+
+
+def _matrix_to_pose_floats(m: Sequence[Sequence[float]]
                            ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]] | None:
     """:func:`_matrix_to_pose_array` on the rows of a float64 (4, 4), bit for bit (IEEE
     doubles either way); None where the two could differ (a NaN on the diagonal: argmax)."""
@@ -115,10 +129,10 @@ def _matrix_to_pose_floats(m: list[list[float]]
     else:
         s = 2.0 * math.sqrt(max(1.0 - r00 - r11 + r22, 0.0))
         q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
-    n = math.sqrt(sum(c * c for c in q))
-    sign = -1.0 if q[0] < 0 else 1.0
-    w, x, y, z = (sign * c / n for c in q)
-    return (x0, x1, x2), (w, x, y, z)
+    q0, q1, q2, q3 = q
+    n = math.sqrt(sum((q0 * q0, q1 * q1, q2 * q2, q3 * q3)))  # sum's own order, as the array form
+    sign = -1.0 if q0 < 0 else 1.0
+    return (x0, x1, x2), (sign * q0 / n, sign * q1 / n, sign * q2 / n, sign * q3 / n)
 
 
 def _matrix_to_pose_array(m: Vector) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
@@ -227,9 +241,9 @@ class ShmRingPort:
             self.node.arm_trigger(max(at, last + 1))
             self._armed_at = record.trigger_at
         phase, health = record.state, wire_health(record.state, record.healthy)
-        tool_pos, tool_quat = matrix_to_pose(np.asarray(record.tool, dtype=np.float64).reshape(4, 4))
-        obj_pos, obj_quat = matrix_to_pose(np.asarray(record.object, dtype=np.float64).reshape(4, 4))
-        twist = tuple(float(v) for v in record.twist)
+        tool_pos, tool_quat = flat_to_pose(record.tool)
+        obj_pos, obj_quat = flat_to_pose(record.object)
+        twist = tuple(map(float, record.twist))
         self.node.publish(cycle, SharedState(phase, health, obj_pos, obj_quat, twist,  # type: ignore[arg-type]
                                           tool_pos, tool_quat))
         if record.k >= 0:

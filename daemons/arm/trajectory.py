@@ -68,8 +68,8 @@ class Schedule:
 
     @staticmethod
     def _at(traj: CartesianTrajectory, t: float) -> DesiredMotion:
-        p, _, _ = traj.path.sample(t)
-        return DesiredMotion(traj.sample(t), p)
+        target, p = traj.sample_and_position(t)  # one evaluation of the path, not two
+        return DesiredMotion(target, p)
 
     def at(self, status: TaskStatus, t: float) -> DesiredMotion:
         s = status.state

@@ -7,7 +7,10 @@ for bit (issue 13):
 * ``Samples`` (doubles in an ``array.array``) against a numpy ring of the same size;
 * ``fastmath``'s finiteness sum (``np.add.reduce`` without ``ndarray.sum``'s wrapper), and the
   daemon's rail clip (``fastmath.clip`` on a float) against ``np.clip``;
-* the arm law's tool-from-object transform, inverted once, against ``frames.inverse``.
+* the arm law's tool-from-object transform, inverted once, against ``frames.inverse``;
+* the ring's pose of a record's 16 plain floats against ``matrix_to_pose`` of their array;
+* the desired motion from one evaluation of the path against the two it took, and the
+  stiffness tangent with K0 computed once against ``k0`` per call.
 """
 
 from __future__ import annotations
@@ -16,10 +19,14 @@ import struct
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from controller import fastmath, frames
+from controller.stiffness import TimeVaryingStiffness
 from daemons.arm.control import ImpedanceLaw
+from daemons.arm.ring import flat_to_pose, matrix_to_pose
+from daemons.arm.trajectory import cooperative_path
 from daemons.loop import Samples
 from daemons.telemetry import ARM_CYCLE, CELL_TRUTH, Field, Layout
 from wamcell.scenario import load_named
@@ -166,3 +173,43 @@ def test_the_rail_clip_is_np_clip() -> None:
 def test_the_tool_from_object_transform_is_the_inverse_of_the_grasp(side: str) -> None:
     law = ImpedanceLaw(load_named("insertion"), side)
     assert law._tool_from_object.tobytes() == frames.inverse(law._object_tool).tobytes()
+
+
+def test_the_ring_pose_of_plain_floats_is_matrix_to_pose() -> None:
+    rng = np.random.default_rng(38)
+    specials = [np.eye(4), np.diag([1.0, -1.0, -1.0, 1.0]), np.diag([-1.0, 1.0, -1.0, 1.0]),
+                np.diag([-1.0, -1.0, 1.0, 1.0]), np.zeros((4, 4)), np.full((4, 4), np.nan)]
+    for i in range(3000):
+        m = pin.SE3.Random().homogeneous if i % 4 else rng.normal(size=(4, 4)) * 10.0 ** rng.uniform(-3, 3)
+        if i % 97 == 0:
+            m = specials[i // 97 % len(specials)]
+        want = matrix_to_pose(m)  # the array's rows as floats (and its numpy form where needed)
+        got = flat_to_pose(tuple(m.ravel().tolist()))
+        assert struct.pack("<7d", *got[0], *got[1]) == struct.pack("<7d", *want[0], *want[1])
+        # numpy scalars (a record built from an array's items) take the array path: the same
+        assert flat_to_pose(tuple(m.ravel())) == want or np.isnan(m).any()
+    with pytest.raises(ValueError):  # not 16 values: refused as the reshape refused it
+        flat_to_pose((1.0,) * 15)
+
+
+def test_the_desired_motion_evaluates_the_path_once_with_the_same_numbers() -> None:
+    traj = cooperative_path(load_named("insertion"))
+    for t in np.linspace(-0.5, traj.duration + 1.0, 701):
+        target, p = traj.sample_and_position(float(t))
+        plain_p, _, _ = traj.path.sample(float(t))
+        plain = traj.sample(float(t))
+        assert p.tobytes() == plain_p.tobytes()
+        for a, b in ((target.pose, plain.pose), (target.twist, plain.twist), (target.accel, plain.accel)):
+            assert a.tobytes() == b.tobytes()
+
+
+def test_the_stiffness_tangent_with_k0_once_is_k0_times_the_exponential() -> None:
+    rng = np.random.default_rng(39)
+    law = TimeVaryingStiffness(rng.uniform(1, 100, size=6), rng.uniform(0.001, 0.1, size=6))
+    for _ in range(500):
+        e = rng.normal(size=6) * 10.0 ** rng.uniform(-5, 0)
+        plain = law.k0 * np.exp(np.abs(e) * (-1.0 / law.xi))
+        assert law.tangent(e).tobytes() == plain.tobytes()
+    k = law.secant(np.zeros(6), np.zeros(6))  # secant still writes into a fresh k0
+    k[0] = -1.0
+    assert law.tangent(np.zeros(6))[0] == law.k0[0] > 0
