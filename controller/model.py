@@ -141,9 +141,11 @@ class WamModel:
 
         Rows: linear velocity (m/s) first, then angular velocity (rad/s), per rad/s of q̇.
         """
-        qv = _check_vec("q", q, self.nq)
-        return np.array(pin.computeFrameJacobian(
-            self.pin_model, self.pin_data, qv, self.tool_frame_id, pin.LOCAL_WORLD_ALIGNED))
+        qv = _check_vec("q", q, self.pin_model.nq)
+        # pinocchio returns the Jacobian by value: a fresh C-ordered array, no copy needed
+        j: Matrix = pin.computeFrameJacobian(
+            self.pin_model, self.pin_data, qv, self.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return j
 
     def rnea(self, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike) -> Vector:
         """Inverse dynamics (2.33): joint torques, N·m, (7,), gravity along -z of the base."""

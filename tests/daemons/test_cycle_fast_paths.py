@@ -10,7 +10,8 @@ for bit (issue 13):
 * the arm law's tool-from-object transform, inverted once, against ``frames.inverse``;
 * the ring's pose of a record's 16 plain floats against ``matrix_to_pose`` of their array;
 * the desired motion from one evaluation of the path against the two it took, and the
-  stiffness tangent with K0 computed once against ``k0`` per call.
+  stiffness tangent with K0 computed once against ``k0`` per call; the WAM's Jacobian as
+  pinocchio returns it against its copy.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import pinocchio as pin
 import pytest
 
 from controller import fastmath, frames
+from controller.model import wam7
 from controller.stiffness import TimeVaryingStiffness
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.ring import flat_to_pose, matrix_to_pose
@@ -213,3 +215,17 @@ def test_the_stiffness_tangent_with_k0_once_is_k0_times_the_exponential() -> Non
     k = law.secant(np.zeros(6), np.zeros(6))  # secant still writes into a fresh k0
     k[0] = -1.0
     assert law.tangent(np.zeros(6))[0] == law.k0[0] > 0
+
+
+def test_the_wam_jacobian_without_a_copy_is_fresh_and_the_same() -> None:
+    wam = wam7()
+    rng = np.random.default_rng(40)
+    kept = []
+    for _ in range(200):
+        q = rng.uniform(-2.0, 2.0, size=7)
+        plain = np.array(pin.computeFrameJacobian(wam.pin_model, wam.pin_data, q, wam.tool_frame_id,
+                                                  pin.LOCAL_WORLD_ALIGNED))
+        j = wam.jacobian(q)
+        assert j.tobytes() == plain.tobytes() and j.flags.c_contiguous and j.flags.owndata
+        kept.append((j, plain))
+    assert all(j.tobytes() == plain.tobytes() for j, plain in kept)  # later calls changed none
