@@ -265,12 +265,14 @@ def _redundancy(state: ArmState, gains: Gains, arm: CellArm, kin: Kinematics
     tau_phi = redundancy_torque(j8[:, 1:], j8[0, 1:] * arm.x_sign, x_b, state.q, gains.nullspace)
     limits = np.empty(8)
     limits[1:] = gains.joint_limits.torque(state.q)
-    null = np.zeros(8)
     j = j8[:, 1:]
-    null[1:] = tau_phi[1:] - j.T @ fastmath.solve(j @ j.T, j @ tau_phi[1:])  # (2.50), arm's J
+    y = fastmath.solve(j @ j.T, j @ tau_phi[1:])  # (2.50) with the arm's J: ControlError if singular
     if gains.rail_active and state.rail_ref is None:  # the sled as an admittance: (2.50) on J8
+        # (the arm's projection is not used here; its solve above still refuses a singular J)
         limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
         return tau_phi - j8.T @ fastmath.solve(j8 @ j8.T, j8 @ tau_phi), limits
+    null = np.zeros(8)
+    null[1:] = tau_phi[1:] - j.T @ y
     if gains.rail_active:
         limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
         ns = gains.nullspace

@@ -11,11 +11,13 @@ for bit (issue 13):
 * the ring's pose of a record's 16 plain floats against ``matrix_to_pose`` of their array;
 * the desired motion from one evaluation of the path against the two it took, and the
   stiffness tangent with K0 computed once against ``k0`` per call; the WAM's Jacobian as
-  pinocchio returns it against its copy.
+  pinocchio returns it against its copy; the redundancy torques (the arm's projection made
+  only where it is used) against the form that made it in every rail mode.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 from collections.abc import Callable
 
@@ -24,13 +26,20 @@ import pinocchio as pin
 import pytest
 
 from controller import fastmath, frames
+from controller import law as law_module
+from controller.cell import CellArm, Kinematics, kinematics
+from controller.law import ArmState, _redundancy
+from controller.law import Gains as LawGains
 from controller.model import wam7
+from controller.nullspace import redundancy_torque
+from controller.rail import rail_boundary_force
 from controller.stiffness import TimeVaryingStiffness
 from daemons.arm.control import ImpedanceLaw
 from daemons.arm.ring import flat_to_pose, matrix_to_pose
 from daemons.arm.trajectory import cooperative_path
 from daemons.loop import Samples
 from daemons.telemetry import ARM_CYCLE, CELL_TRUTH, Field, Layout
+from wamcell.errors import ControlError
 from wamcell.scenario import load_named
 
 #: every type the layouts know, as scalars and arrays
@@ -229,3 +238,63 @@ def test_the_wam_jacobian_without_a_copy_is_fresh_and_the_same() -> None:
         assert j.tobytes() == plain.tobytes() and j.flags.c_contiguous and j.flags.owndata
         kept.append((j, plain))
     assert all(j.tobytes() == plain.tobytes() for j, plain in kept)  # later calls changed none
+
+
+def _plain_redundancy(state: ArmState, gains: LawGains, arm: CellArm, kin: Kinematics
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """``controller.law._redundancy`` as it was: the arm's projection made in every mode."""
+    j8 = kin.j
+    x_b = arm.tool_x_in_base(kin.p_st, state.rail)
+    tau_phi = redundancy_torque(j8[:, 1:], j8[0, 1:] * arm.x_sign, x_b, state.q, gains.nullspace)
+    limits = np.empty(8)
+    limits[1:] = gains.joint_limits.torque(state.q)
+    null = np.zeros(8)
+    j = j8[:, 1:]
+    null[1:] = tau_phi[1:] - j.T @ fastmath.solve(j @ j.T, j @ tau_phi[1:])
+    if gains.rail_active and state.rail_ref is None:
+        limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
+        return tau_phi - j8.T @ fastmath.solve(j8 @ j8.T, j8 @ tau_phi), limits
+    if gains.rail_active:
+        limits[0] = rail_boundary_force(state.rail, gains.rail_limits)
+        ns = gains.nullspace
+        null[0] = ns.k_offset * (x_b - ns.offset_des)
+        return null, limits
+    limits[0] = 0.0
+    return null, limits
+
+
+def test_the_redundancy_torques_are_those_of_the_plain_form_in_every_rail_mode() -> None:
+    law = ImpedanceLaw(load_named("insertion"), "left")
+    arm = law.coop
+    rng = np.random.default_rng(41)
+    base = LawGains(TimeVaryingStiffness(np.full(6, 10.0), np.full(6, 0.01)), np.ones(6))
+    modes = [(base, None), (base, 0.7), (dataclasses.replace(base, rail_active=False), None)]
+    for _ in range(300):
+        q = np.array([0.1, -0.3, 0.05, 2.6, 0.1, -0.75, 0.2]) + rng.normal(size=7) * 0.3
+        rail = float(rng.uniform(-0.05, 1.9))
+        for gains, ref in modes:
+            state = ArmState(q, rng.normal(size=7) * 0.1, rail, 0.01, ref)
+            kin = kinematics(arm, state.q, state.qd, state.rail, state.rail_vel)
+            got, want = _redundancy(state, gains, arm, kin), _plain_redundancy(state, gains, arm, kin)
+            assert got[0].tobytes() == want[0].tobytes() and got[1].tobytes() == want[1].tobytes()
+
+
+def test_an_admittance_cycle_still_solves_the_arms_system(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The arm's projection is unused with the sled as an admittance, but its solve stays: a
+    singular arm Jacobian raises ControlError as before."""
+    law = ImpedanceLaw(load_named("insertion"), "left")
+    gains = LawGains(TimeVaryingStiffness(np.full(6, 10.0), np.full(6, 0.01)), np.ones(6))
+    state = ArmState(np.array([0.1, -0.3, 0.05, 2.6, 0.1, -0.75, 0.2]), np.zeros(7), 0.9, 0.0)
+    kin = kinematics(law.coop, state.q, state.qd, state.rail, state.rail_vel)
+    sizes: list[int] = []
+
+    def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        sizes.append(b.shape[0])
+        if len(sizes) == 1:
+            raise ControlError("singular linear system in the control law")
+        return fastmath.solve(a, b)
+
+    monkeypatch.setattr(law_module.fastmath, "solve", solve)
+    with pytest.raises(ControlError):
+        _redundancy(state, gains, law.coop, kin)
+    assert sizes == [6]
