@@ -186,6 +186,18 @@ class RingNode:
         stale = age is None or age > self.config.stale_after_s
         return SlotView(node_id, latest.record, latest.received_at, age, stale, s.alive, latest.error)
 
+    def checked_slot(self, node_id: int) -> SlotView:
+        """:meth:`slot` after the checks of :meth:`require` that no view answers: raises
+        ``ProtocolError`` if another node writes this node's own slot or the newest arrival on
+        ``node_id`` was malformed. A peer never seen, stale or gone is the view's to say (one
+        view: a caller that wants both need not build a second)."""
+        if self._conflict is not None:
+            raise self._conflict
+        view = self.slot(node_id)
+        if view.error is not None:
+            raise view.error
+        return view
+
     def require(self, node_id: int) -> RingRecord:
         """The newest record of peer ``node_id``, fit to cooperate on.
 
@@ -193,11 +205,7 @@ class RingNode:
         ``ProtocolError`` if its newest arrival was malformed or another node writes this
         node's own slot.
         """
-        if self._conflict is not None:
-            raise self._conflict
-        view = self.slot(node_id)
-        if view.error is not None:
-            raise view.error
+        view = self.checked_slot(node_id)
         if view.record is None:
             raise PeerError(f"ring: no record from node {node_id} yet")
         if view.lost:

@@ -64,7 +64,7 @@ from shm_ring import Health, MemoryRing, RingConfig, RingNode, RingRecord, Share
 from shm_ring.record import NO_CYCLE
 from shm_ring.trigger import to_local
 from wamcell.clock import Clock
-from wamcell.errors import ConfigError, PeerError, ProtocolError
+from wamcell.errors import ConfigError, ProtocolError
 from wamcell.states import State
 
 #: health bits that make a peer unhealthy (the others -- OVERRUN, PEER_LOST, SAFE_HOLD -- inform)
@@ -257,11 +257,9 @@ class ShmRingPort:
             self.latency_samples.add(received_at - record.timestamp)
 
     def peer(self) -> PeerView | None:
-        # ProtocolError (malformed, our slot taken) propagates; PeerError (never seen, stale,
-        # gone) is answered by the age below
-        with contextlib.suppress(PeerError):
-            self.node.require(self.peer_id)
-        view = self.node.slot(self.peer_id)
+        # ProtocolError (malformed, our slot taken) propagates; never seen, stale or gone (what
+        # require raises PeerError for) is answered by the age below
+        view = self.node.checked_slot(self.peer_id)
         rec = view.record
         if rec is None or view.received_at is None:
             return None

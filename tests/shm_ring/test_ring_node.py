@@ -304,3 +304,55 @@ def test_factory_picks_the_backend_by_config() -> None:
     out = subprocess.run([sys.executable, "-c", "import sys, shm_ring; print('zenoh' in sys.modules)"],
                          capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def _plain_checked(node: RingNode, node_id: int) -> object:
+    """What the arm's port did before checked_slot: require (its PeerError ignored), then slot."""
+    try:
+        node.require(node_id)
+    except PeerError:
+        pass
+    except ProtocolError as e:
+        return f"ProtocolError: {e}"
+    return node.slot(node_id)
+
+
+def _checked(node: RingNode, node_id: int) -> object:
+    try:
+        return node.checked_slot(node_id)
+    except ProtocolError as e:
+        return f"ProtocolError: {e}"
+
+
+def test_checked_slot_is_require_then_slot() -> None:
+    """One view with require's ProtocolErrors, in every state a slot goes through: never seen,
+    fresh, stale, malformed, claimed by another node, this node's own slot written."""
+    async def body() -> list[object]:
+        ring, a, b = sim_pair(heartbeat_s=0)
+        seen: list[object] = []
+
+        def look() -> None:
+            got, want = _checked(a, 1), _plain_checked(a, 1)
+            assert got == want
+            seen.append(got)
+
+        async with a, b:
+            look()                                                 # never seen
+            b.publish(1, SharedState())
+            good = await a.wait_record(1, 0, 1.0)
+            look()                                                 # fresh
+            await a.clock.sleep_until(a.clock.now() + 0.05)
+            look()                                                 # stale
+            ring.inject(0, 1, b"WR\x03\x00" + bytes(224))
+            await a.wait_until(lambda: a.slot(1).error is not None, 1.0)
+            look()                                                 # malformed
+            b.publish(2, SharedState())
+            await a.wait_record(1, good.seq, 1.0)
+            look()
+            ring.inject(0, 0, encode(RingRecord(0, 300, 1, 0, 0.0, TriggerWire())))
+            await a.wait_until(lambda: a._conflict is not None, 1.0)
+            look()                                                 # own slot written
+        return seen
+    seen = run_sim(body())
+    assert [isinstance(s, str) for s in seen] == [False, False, False, True, False, True]
+    assert seen[2].stale and seen[1].record is not None  # type: ignore[attr-defined]
