@@ -69,6 +69,7 @@ from wamcell.states import State
 
 #: health bits that make a peer unhealthy (the others -- OVERRUN, PEER_LOST, SAFE_HOLD -- inform)
 FAULT_BITS = Health.ESTOP | Health.PUCK_FAULT | Health.RAIL_FAULT | Health.BUS_ERROR | Health.CONTROL_ERROR
+_FAULT_MASK = int(FAULT_BITS)
 #: the bit an unhealthy daemon sets (its PeerRecord says only ``healthy=False``)
 UNHEALTHY = Health.CONTROL_ERROR
 #: a trigger time is placed this fraction of a period before its release point
@@ -279,7 +280,7 @@ class ShmRingPort:
                 and self._cache[2].trigger_at == trigger_at:
             return self._cache[2]
         s = rec.state
-        healthy = not (s.health & FAULT_BITS)
+        healthy = not (int(s.health) & _FAULT_MASK)  # the int bits: no Flag built per record
         reason = "" if healthy else f"peer reports {(s.health & FAULT_BITS)!r}"
         out = PeerRecord(self.peer_side, rec.cycle, rec.timestamp, s.phase,
                          _flat(s.tool_pos, s.tool_quat), _flat(s.object_pos, s.object_quat),

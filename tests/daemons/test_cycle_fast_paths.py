@@ -12,7 +12,8 @@ for bit (issue 13):
 * the desired motion from one evaluation of the path against the two it took, and the
   stiffness tangent with K0 computed once against ``k0`` per call; the WAM's Jacobian as
   pinocchio returns it against its copy; the redundancy torques (the arm's projection made
-  only where it is used) against the form that made it in every rail mode.
+  only where it is used) against the form that made it in every rail mode; a peer's health
+  from its int bits against the flags.
 """
 
 from __future__ import annotations
@@ -35,10 +36,11 @@ from controller.nullspace import redundancy_torque
 from controller.rail import rail_boundary_force
 from controller.stiffness import TimeVaryingStiffness
 from daemons.arm.control import ImpedanceLaw
-from daemons.arm.ring import flat_to_pose, matrix_to_pose
+from daemons.arm.ring import _FAULT_MASK, FAULT_BITS, flat_to_pose, matrix_to_pose
 from daemons.arm.trajectory import cooperative_path
 from daemons.loop import Samples
 from daemons.telemetry import ARM_CYCLE, CELL_TRUTH, Field, Layout
+from shm_ring import Health
 from wamcell.errors import ControlError
 from wamcell.scenario import load_named
 
@@ -298,3 +300,10 @@ def test_an_admittance_cycle_still_solves_the_arms_system(monkeypatch: pytest.Mo
     with pytest.raises(ControlError):
         _redundancy(state, gains, law.coop, kin)
     assert sizes == [6]
+
+
+def test_the_peer_health_from_int_bits_is_the_flags() -> None:
+    for v in range(256):  # every health byte a record can carry
+        h = Health(v)
+        assert (not (int(h) & _FAULT_MASK)) is (not (h & FAULT_BITS))
+    assert _FAULT_MASK and not _FAULT_MASK & int(Health.OVERRUN | Health.PEER_LOST | Health.SAFE_HOLD)
