@@ -86,6 +86,9 @@ def _scalar(x: float) -> Vector:
 
 
 _ZERO = _scalar(0.0)
+#: the corner's push while cleared: zeros, read-only, one object (``is`` tells it apart)
+_NO_PUSH = np.zeros(3)
+_NO_PUSH.flags.writeable = False
 
 Scalar = float | Vector  # a float or a 0-d float64 array (see _scalar)
 
@@ -155,8 +158,13 @@ class Corner:
         self._floor_n, self._wall_n = self._rot[:, 2].copy(), -self._rot[:, 1]
         self._shift = np.zeros(2)
         self._vel = np.zeros(2)
-        self._push = np.zeros(3)
+        self._still = True  # _vel is zeros
+        self._push = _NO_PUSH  # cleared: zeros, and the block has nothing to do while still
+        #: how many times the block has moved (a key for what depends on its pose)
+        self.moves = 0
         self._moved()
+        #: (floor points, all points) -> (normals, r·normals), made once: constants
+        self._normals: dict[tuple[int, int], tuple[Matrix, Matrix]] = {}
         #: the last evaluation (force, moment, points, penetration); its report is made when
         #: it is read (once per control cycle), not every substep
         self._last: tuple[Vector, Vector, int, float] | None = None
@@ -167,6 +175,10 @@ class Corner:
         self._origin = self._origin0 + np.array([self._shift[0], self._shift[1], 0.0])
         self._disp = np.array([self._shift[0], self._shift[1], 0.0])
         self._report = None
+        #: the edge point as the broad phase reckons it, plain floats (the same float64 sums)
+        self._near_origin = (float(self._origin0[0] + self._shift[0]),
+                             float(self._origin0[1] + self._shift[1]), float(self._origin0[2]))
+        self.moves += 1
 
     @property
     def report(self) -> ContactReport:
@@ -198,21 +210,19 @@ class Corner:
         grown by the pipe radius. False means no contact for sure (call :meth:`clear`).
         """
         cfg, r = self.cfg, self._r
-        ox, oy = self._origin0[0] + self._shift[0], self._origin0[1] + self._shift[1]
-        oz = self._origin0[2]
+        ox, oy, oz = self._near_origin
         (ax, ay, az), (bx, by, bz), (cx, cy, cz) = self._rows  # corner axes in {S}
-        xs, ys, zs = [], [], []
-        for px, py, pz in (e0, e1):
-            dx, dy, dz = px - ox, py - oy, pz - oz
-            xs.append(ax * dx + ay * dy + az * dz)
-            ys.append(bx * dx + by * dy + bz * dz)
-            zs.append(cx * dx + cy * dy + cz * dz)
-        if min(xs) > cfg.half_width or max(xs) < -cfg.half_width:
+        dx, dy, dz = e0[0] - ox, e0[1] - oy, e0[2] - oz
+        x0, y0, z0 = ax * dx + ay * dy + az * dz, bx * dx + by * dy + bz * dz, cx * dx + cy * dy + cz * dz
+        dx, dy, dz = e1[0] - ox, e1[1] - oy, e1[2] - oz
+        x1, y1, z1 = ax * dx + ay * dy + az * dz, bx * dx + by * dy + bz * dz, cx * dx + cy * dy + cz * dz
+        hw = cfg.half_width
+        if min(x0, x1) > hw or max(x0, x1) < -hw:
             return False
-        lo_y, hi_y, lo_z, hi_z = min(ys), max(ys), min(zs), max(zs)
-        floor = hi_y >= -cfg.depth and lo_y <= r and lo_z < r and hi_z > -r
-        wall = lo_y < r and hi_y > -r and lo_z <= cfg.height and hi_z >= -r
-        return bool(floor or wall)
+        lo_y, hi_y, lo_z, hi_z = min(y0, y1), max(y0, y1), min(z0, z1), max(z0, z1)
+        if hi_y >= -cfg.depth and lo_y <= r and lo_z < r and hi_z > -r:  # the floor
+            return True
+        return lo_y < r and hi_y > -r and lo_z <= cfg.height and hi_z >= -r  # the wall
 
     def wrench(self, rot: Matrix, center: Vector, v_o: Vector, w: Vector
                ) -> tuple[Vector, Vector]:
@@ -242,11 +252,17 @@ class Corner:
         n = n_f + len(wall)
         if n == 0:
             return self._no_contact()
-        normals = np.empty((n, 3))
-        normals[:n_f], normals[n_f:] = self._floor_n, self._wall_n
+        made = self._normals.get((n_f, n))
+        if made is None:
+            normals = np.empty((n, 3))
+            normals[:n_f], normals[n_f:] = self._floor_n, self._wall_n
+            made = self._normals[(n_f, n)] = (normals, self._r0 * normals)
+            for a in made:
+                a.flags.writeable = False
+        normals, r_normals = made
         pens = pen_f + pen_w
         pen = np.array(pens)
-        cpts = pts.take(floor + wall, axis=0) - self._r0 * normals
+        cpts = pts.take(floor + wall, axis=0) - r_normals
         arm = cpts - center
         vel = v_o + _cross(w, arm)
         f = _point_forces(normals, pen, vel, **self._consts)
@@ -259,7 +275,7 @@ class Corner:
     def clear(self) -> None:
         """No contact this substep."""
         if self._last is not None:
-            self._push = np.zeros(3)
+            self._push = _NO_PUSH
             self._last = None
             self._report = None
 
@@ -271,6 +287,8 @@ class Corner:
         """Stick/slip of the block over one substep under the last push of the object."""
         cfg = self.cfg
         if not cfg.movable:
+            return
+        if self._still and self._push is _NO_PUSH:  # at rest and cleared: nothing to reckon
             return
         speed = math.hypot(self._vel[0], self._vel[1])
         push = self._push
@@ -293,6 +311,7 @@ class Corner:
         if speed > 0.0 and float(new_vel @ self._vel) <= 0.0:
             new_vel = np.zeros(2)
         self._vel = new_vel
+        self._still = not (new_vel[0] or new_vel[1])  # hypot(vel) == 0.0 exactly when both are
         self._shift = self._shift + h * new_vel
         self._moved()
 

@@ -92,8 +92,20 @@ class Plant:
         self._v = np.zeros(nv)
         self._contacts = contact_bodies(cfg, cell.planar, self._rng)
         self._contact_tau = np.zeros(nv)
+        self._contact_clear = True  # _contact_tau is zeros
         obj = cfg.object
         self._pipe_span = (obj.center - obj.length / 2, obj.center + obj.length / 2)
+        self._oq, self._ov, self._axis = cell.object_q, cell.object_v, AXES[obj.axis]
+        # buffers of the substep (see _substep), made once
+        self._fi_view = isinstance(self._fi, slice)  # damping[fi] is a view to write into
+        self._fric_x = np.zeros(np.zeros(nv)[self._fi].size)
+        self._arm_work = np.zeros(nv)
+        lo, hi = np.broadcast_arrays(np.asarray(t.lower, dtype=np.float64),
+                                     np.asarray(t.upper, dtype=np.float64))
+        #: [-q; q] - [-lo; hi] = [lo - q; q - hi] exactly (x - y is -(y - x), zeros included)
+        self._stop_sign = np.array([[-1.0], [1.0]])
+        self._stop_ref = np.stack([-lo, hi])
+        self._stop_buf = np.zeros(self._stop_ref.shape)
         self._push = np.zeros(6)
         self._pushed = False
         self.grasps = GraspSet(cell, self._model, self._data, cfg.grasp, cfg.object.grasps)
@@ -160,22 +172,28 @@ class Plant:
         np.copyto(tau, self._tau)
         if self._has_friction:
             fi = self._fi
-            x = np.abs(v[fi])
+            x = np.abs(v[fi], out=self._fric_x)
             x /= self._vs_f
             np.maximum(x, 1e-300, out=x)  # tanh(x)/x -> 1 as x -> 0 (see friction_damping)
-            b = np.tanh(x)
+            b = np.tanh(x, out=damping[fi]) if self._fi_view else np.tanh(x)  # a view: in place
             b /= x
             b *= self._fc_over_vs
             b += self._fv_f
-            damping[fi] = b
+            if not self._fi_view:
+                damping[fi] = b
         si = self._si
         qs = q[si]  # arms and rails come before the object, so their q and v indices agree
-        below, above = self._lo - qs, qs - self._hi
-        # lo - q > 0 exactly when q < lo; maximum.reduce is .max()'s C call, without its wrapper
-        if _max(below) > 0.0 or _max(above) > 0.0:
+        # one pass for both sides: rows lo - q, q - hi; > 0 exactly when q < lo, q > hi;
+        # maximum.reduce is .max()'s C call, without its wrapper
+        out = np.multiply(self._stop_sign, qs, out=self._stop_buf)
+        np.subtract(out, self._stop_ref, out=out)
+        if _max(out, axis=None) > 0.0:
+            below, above = out
             tau[si] += self._k * (np.maximum(below, 0.0) - np.maximum(above, 0.0))
             damping[si] += np.where((below > 0.0) | (above > 0.0), self._c, 0.0)
-        model.armature = self._arm0 + h * damping
+        arm = np.multiply(damping, h, out=self._arm_work)  # arm0 + h·damping (+, * commute)
+        arm += self._arm0
+        model.armature = arm
         damping *= v
         tau -= damping
         if self._contacts or self._pushed:
@@ -195,10 +213,9 @@ class Plant:
     def _contact_forces(self, q: Vector, v: Vector) -> Vector:
         """Generalised forces of the contact bodies and the external push on the object
         (free-flyer: force and moment in the body frame)."""
-        oq, ov = self.cell.object_q, self.cell.object_v
+        oq, ov = self._oq, self._ov
         x, y, z, qx, qy, qz, qw = q[oq:oq + 7].tolist()
-        k = AXES[self.cfg.object.axis]
-        ax, ay, az = _quat_column(qx, qy, qz, qw, k)
+        ax, ay, az = _quat_column(qx, qy, qz, qw, self._axis)
         a0, a1 = self._pipe_span
         e0 = (x + a0 * ax, y + a0 * ay, z + a0 * az)
         e1 = (x + a1 * ax, y + a1 * ay, z + a1 * az)
@@ -210,8 +227,11 @@ class Plant:
                 body.clear()
         out = self._contact_tau
         if not touching and not self._pushed:
-            out[ov:ov + 6] = 0.0
+            if not self._contact_clear:
+                out[ov:ov + 6] = 0.0
+                self._contact_clear = True
             return out
+        self._contact_clear = False
         rot = quat_to_matrix(qx, qy, qz, qw)
         p = q[oq:oq + 3]
         v_o, w = rot @ v[ov:ov + 3], rot @ v[ov + 3:ov + 6]
