@@ -243,6 +243,7 @@ class SimCell:
         self.plant = Plant(cell_model(self.config), self.config)
         r = self.config.object.radius
         self._seat_offset = np.array([0.0, -r, r])  # the seat in the corner frame, m
+        self._seat_made: tuple[Corner, int, Vector] | None = None  # see _seat
         p = self.scenario.plant
         self.torque_delay = TorqueDelay.install(self.plant, p.torque_delay_s, p.torque_jitter_s,
                                                 p.torque_jitter_seed)
@@ -431,6 +432,18 @@ class SimCell:
                         p.grasp(i)
                         self.grasped_at[side] = self.clock.now()
 
+    def _seat(self, corner: Corner) -> Vector:
+        """Where the pipe's axis sits in ``corner`` (x, y, z in {S}, m; yaw, rad), a new array;
+        made again only when the corner has moved (its rotation is fixed)."""
+        made = self._seat_made
+        if made is None or made[0] is not corner or made[1] != corner.moves:
+            seat = np.zeros(4)
+            rot = corner.rotation
+            seat[:3] = corner.origin + rot @ self._seat_offset
+            seat[3] = math.atan2(rot[1, 0], rot[0, 0])
+            made = self._seat_made = (corner, corner.moves, seat)
+        return made[2].copy()
+
     def truth_record(self) -> dict[str, Any]:
         """Ground truth now, with the fields of the ``CellTruth`` telemetry channel."""
         self.plant.sync()
@@ -448,9 +461,7 @@ class SimCell:
         seat = np.zeros(4)
         for body in self.plant.contact_bodies:
             if isinstance(body, Corner):  # the pipe's axis one outer radius off floor and wall
-                rot = body.rotation
-                seat[:3] = body.origin + rot @ self._seat_offset
-                seat[3] = math.atan2(rot[1, 0], rot[0, 0])
+                seat = self._seat(body)
         return {
             "t": self.clock.now(),
             "object": np.concatenate((pose[:3, 3], matrix_rpy(pose[:3, :3]))),

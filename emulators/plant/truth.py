@@ -70,8 +70,16 @@ def pinv(a: Matrix) -> Matrix:
     if a.dtype != np.float64 or a.ndim != 2 or 0 in a.shape:
         return np.asarray(np.linalg.pinv(a))  # pragma: no cover - other shapes
     u, s, vt = fastmath.svd(a.conjugate())
-    if not math.isfinite(float(s.sum())):
+    sv = s.tolist()
+    if not math.isfinite(sum(sv)):
         return np.asarray(np.linalg.pinv(a))  # raises where the SVD did not converge
+    # the usual case, full rank: numpy's cutoff (rcond times the largest value, one float64
+    # product) on plain floats, every value above it, so 1/s everywhere (division is exact-
+    # rounded, with or without ``where``)
+    cut = 1e-15 * max(sv)
+    if min(sv) > cut:
+        np.divide(1, s, out=s)
+        return np.asarray(np.matmul(vt.T, np.multiply(s[..., np.newaxis], u.T)))
     # numpy's steps on a 2-D matrix with fewer wrappers: amax's C call, the rcond product as a
     # float64 product (NEP 50: the same multiply), .T for np.transpose (the same views), and
     # the zeroing of the small singular values only where there is one
@@ -100,15 +108,18 @@ def internal_forces(p_o: Vector, p_1: Vector, p_2: Vector, f: Vector) -> Vector:
     from two ``eye(6)``, two ``skew`` and an ``hstack``: the same entries, so the same numbers."""
     w = _W_TWO.copy()
     x, y, z = (p_1 - p_o).tolist()
-    w[3:, 0:3] = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))  # skew(p_1 - p_o)
-    x, y, z = (p_2 - p_o).tolist()
-    w[3:, 6:9] = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
+    u, v, t = (p_2 - p_o).tolist()
+    # skew(p_1 - p_o) and skew(p_2 - p_o) off their diagonals (the zeros are the copy's)
+    w.put(_SKEW_AT, (-z, y, z, -x, -y, x, -t, v, t, -u, -v, u))
     out: Vector = f - pinv(w) @ (w @ f)
     return out
 
 
 #: the constant part of a two-grasp W: its identity blocks
 _W_TWO = np.hstack([np.eye(6), np.eye(6)])
+#: flat indices in a 6 x 12 W of the off-diagonal entries of its two skew blocks, row by row
+_SKEW_AT = np.array([12 * r + c for b in (0, 6) for r, cs in ((3, (1, 2)), (4, (0, 2)), (5, (0, 1)))
+                     for c in (b + cs[0], b + cs[1])])
 
 
 def internal_wrench(p_o: Vector, points: Sequence[Vector | None],
