@@ -235,11 +235,11 @@ class Plant:
         rot = quat_to_matrix(qx, qy, qz, qw)
         p = q[oq:oq + 3]
         v_o, w = rot @ v[ov:ov + 3], rot @ v[ov + 3:ov + 6]
-        force, moment = self._push[:3].copy(), self._push[3:].copy()
+        force, moment = self._push[:3], self._push[3:]  # read only: each sum is a new array
         for body in touching:
             f, m = body.wrench(rot, p, v_o, w)
-            force += f
-            moment += m
+            force = force + f
+            moment = moment + m
         out[ov:ov + 3], out[ov + 3:ov + 6] = force @ rot, moment @ rot
         return out
 
