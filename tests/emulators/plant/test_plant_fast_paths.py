@@ -146,7 +146,8 @@ def _plain_near(body: object, e0: tuple[float, float, float], e1: tuple[float, f
 
 def test_corner_broad_phase_is_the_plain_form() -> None:
     """Corner.near on plain floats (edge point made when the block moves) against the numpy
-    scalar form, near the faces, on their boundaries and after the block has moved."""
+    scalar form, about the faces (touching and not, segments and single points) and after the block
+    has moved."""
     from emulators.plant.config import CornerConfig
     from emulators.plant.contact import Corner
     from emulators.plant.geometry import axis_points
@@ -165,7 +166,7 @@ def test_corner_broad_phase_is_the_plain_form() -> None:
             d = rng.normal(size=3)
             e0 = tuple((c - 0.6 * d).tolist())
             e1 = tuple((c + 0.6 * d).tolist())
-            if step % 50 == 0:  # an end point exactly on a slab's edge
+            if step % 50 == 0:  # a point, not a segment
                 e1 = e0
             got = body.near(e0, e1)  # type: ignore[arg-type]
             assert type(got) is bool and got == _plain_near(body, e0, e1), step  # type: ignore[arg-type]
