@@ -107,6 +107,11 @@ async def test_two_processes_see_each_others_writes(spawn: Spawn, shm: bool) -> 
         assert node.stats.malformed == 0 and node.stats.received > 20
         assert (node.stats.received_shm > 0) == shm
         node._backend.publish(b"not a record")               # garbage on our slot
+        # then one more record, echoed: the child has read the garbage once it echoes this
+        # (one publisher, one session: delivered in order); waiting on a count alone raced it
+        node.publish(21, SharedState(object_pos=(21.0, 1.0, 2.0)))
+        await node.wait_until(lambda: node.slot(1).record.state.object_pos  # type: ignore[union-attr]
+                              == (21.0, 1.0, 2.0), timeout=10)
         await node.wait_until(lambda: node.stats.received > 40, timeout=10)
         assert await child.terminate() == 0
         loss = await node.wait_peer_lost(timeout=5)
