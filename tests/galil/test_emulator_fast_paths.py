@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from emulators.galil1816 import device as device_module
-from emulators.galil1816.axis import Axis
+from emulators.galil1816.axis import DAC_VOLTS_PER_UNIT, Axis
 from emulators.galil1816.device import EmulatorConfig, Galil1816
 from emulators.galil1816.motions import SampleIO
 from wamcell.clock import Clock, SimClock, run_sim
@@ -26,7 +26,8 @@ from wamcell.protocols.galil import StopCode
 
 class _PlainAxis(Axis):
     """The sample as first written: the rail read by every method that needs it, a SampleIO
-    and a Step for every mode."""
+    and a Step for every mode, the encoder and the limits through the geometry's methods, the
+    servo's settings read where they are used and clamped by min/max."""
 
     def sample(self) -> None:
         raw_before = self._raw
@@ -56,6 +57,26 @@ class _PlainAxis(Axis):
             self._smooth()
         self._servo()
         self._history.append(self.tp)
+
+    def _servo(self) -> None:
+        s = self.settings
+        e = self.reference - self.tp
+        if not self.motor_on:
+            self.volts = 0.0
+        else:
+            il = abs(s["IL"])
+            self._integral += e
+            i_volts = max(-il, min(il, s["KI"] / 8 * self._integral * DAC_VOLTS_PER_UNIT))
+            if s["KI"]:
+                self._integral = i_volts / (s["KI"] / 8 * DAC_VOLTS_PER_UNIT)  # anti-windup
+            u = (s["KP"] * e + s["KD"] * (e - self._e_prev)) * DAC_VOLTS_PER_UNIT + i_volts + s["OF"]
+            self.volts = max(-s["TL"], min(s["TL"], u))
+        self._e_prev = e
+        force = 0.0 if self.faults.amplifier else self.volts * self.servo.force_per_volt
+        self.rail.set_force(force if s["MT"] > 0 else -force)
+        self.error_flag = s["ER"] >= 0 and abs(e) > s["ER"]
+        if self.error_flag and int(s["OE"]) & 1 and self.motor_on:
+            self._motor_off(StopCode.OFF_ON_ERROR)
 
 
 class _PlainDevice(Galil1816):
