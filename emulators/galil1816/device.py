@@ -230,19 +230,31 @@ class Galil1816:
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:
         """Run one command's text; returns its reply (None when muted)."""
+        return await self.finish(self.run_command(text))
+
+    def run_command(self, text: str) -> Reply | Wait:
+        """The first half of :meth:`execute`, synchronous: catch up, then run the command.
+        Returns its reply, or the :class:`Wait` that holds its ``:`` (give it to :meth:`finish`)."""
         self.advance()
-        result = self.interpreter.run_text(text)
+        return self.interpreter.run_text(text)
+
+    async def finish(self, result: Reply | Wait) -> Reply | None:
+        """The second half of :meth:`execute`: hold a Wait's ``:``, the reply delay, the mute."""
         reply = await self._wait(result) if isinstance(result, Wait) else result
-        delay = self.config.reply_latency_s + self.faults.slow_reply_s
+        delay = self.reply_delay_s()
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply
+
+    def reply_delay_s(self) -> float:
+        """What :meth:`finish` waits before a reply, s (``reply_latency_s`` + ``slow_reply_s``)."""
+        return self.config.reply_latency_s + self.faults.slow_reply_s
 
     async def download(self, item: Download) -> Reply | None:
         """Answer the end of a ``DL`` (see :meth:`Interpreter.download`)."""
         self.advance()
         reply = self.interpreter.download(item)
-        delay = self.config.reply_latency_s + self.faults.slow_reply_s
+        delay = self.reply_delay_s()
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply

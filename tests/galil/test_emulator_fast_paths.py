@@ -4,12 +4,16 @@
   snapshot renewed only when they change) against the sample as first written, kept here as
   the reference, through homing, PT tracking, a jog, a stop, limits and faults;
 * :meth:`Galil1816.run` on simulated time (loop callbacks) against the task that slept between
-  samples: the same events in the same order, seen by callbacks and tasks at the same times.
+  samples: the same events in the same order, seen by callbacks and tasks at the same times;
+* ``transport.serve``'s commands answered without coroutines against every command through
+  ``_answer`` and ``execute``: the same reply bytes at the same simulated times, through trip
+  points, refusals, a download, mute and slow replies and a failing command.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 from collections.abc import Callable
 from typing import Any
 
@@ -21,6 +25,7 @@ from emulators.galil1816.axis import DAC_VOLTS_PER_UNIT, Axis
 from emulators.galil1816.device import EmulatorConfig, Galil1816
 from emulators.galil1816.motions import SampleIO
 from wamcell.clock import Clock, SimClock, run_sim
+from wamcell.errors import LinkTimeout
 from wamcell.protocols.galil import StopCode
 
 
@@ -255,3 +260,89 @@ def test_the_readings_table_reads_what_the_plain_readers_did() -> None:
     readings = run_sim(main())
     assert all(got == want for _, got, want in readings)
     assert len({got for m, got, _ in readings if m == "TP"}) > 100  # it moved
+
+
+async def _plain_serve(device: Galil1816, stream: Any) -> None:
+    """``transport.serve`` as first written: every command through ``_answer``'s coroutine
+    (and ``execute``'s)."""
+    from emulators.galil1816 import transport
+    from wamcell.errors import LinkClosed
+    from wamcell.protocols.galil import CommandFramer, encode_reply
+
+    framer = CommandFramer(max_line=device.config.max_line)
+    try:
+        while True:
+            data = await stream.read(4096)
+            out = bytearray()
+            for n, item in enumerate(framer.feed(data), 1):
+                reply = await transport._answer(device, item)
+                if reply is not None:
+                    out += encode_reply(reply)
+                if n % transport.COMMANDS_PER_TURN == 0:
+                    await stream.write(bytes(out))
+                    out.clear()
+                    await asyncio.sleep(0)
+            if out:
+                await stream.write(bytes(out))
+                await asyncio.sleep(0)
+    except LinkClosed:
+        return
+
+
+#: a host's lines, with the faults set before each: plain commands, refusals, a trip point
+#: (WT, AM: a Wait), a download, an over-long line, a command that fails inside, muted and
+#: delayed replies
+_LINES: list[tuple[bytes, dict[str, object]]] = [
+    (b"TPX;PA 1000\r", {}), (b"SP 30000;PR 4000;BG;TPX;TEX;RPX\r", {}), (b"WT 7;TPX;AM;TPX\r", {}),
+    (b"XYZ;PA 99999999999;TC1\r", {}), (b"TPX;PA 1000\r", {"mute": True}),
+    (b"TPX;PA 1000\r", {"mute": False, "slow_reply_s": 0.003}), (b"TPX;WT 2;TPX\r", {"slow_reply_s": 0.0}),
+    (b"DL\r#A\r\\\r", {}), (b"MG " + b"1" * 100 + b"\r", {}), (b"PT 1;PA 5000;TPX;PA 5000;TPX\r", {}),
+    (b"TPX;PA 5000\r" * 3, {}), (b"MG _TPA, _BGA\r", {}), (b"TPX;PA 5000\r", {"boom": True}),
+]
+
+
+def _served(plain: bool) -> list[tuple[float, bytes]]:
+    from emulators.galil1816 import transport
+    from wamcell.links.memory import memory_stream_pair
+
+    async def main() -> list[tuple[float, bytes]]:
+        device = Galil1816(SimClock(), EmulatorConfig(start_m=0.05))
+        host, end = memory_stream_pair("galil")
+        tasks = [asyncio.ensure_future(device.run()),
+                 asyncio.ensure_future((_plain_serve if plain else transport.serve)(device, end))]
+        loop = asyncio.get_running_loop()
+        got: list[tuple[float, bytes]] = []
+        interpreter_run = device.interpreter.run_text
+        for line, faults in _LINES:
+            for name, value in faults.items():
+                if name == "boom":  # a bug inside a command: '?' and one log line
+                    def boom(text: str) -> object:
+                        raise RuntimeError("boom")
+                    device.interpreter.run_text = boom  # type: ignore[method-assign,assignment]
+                else:
+                    device.set_fault(name, value)
+            await host.write(line)
+            quiet = 0
+            while quiet < 30 or device.axis.moving:  # every reply with the time it arrived
+                await asyncio.sleep(0.001)
+                quiet += 1
+                with contextlib.suppress(LinkTimeout):
+                    got.append((loop.time(), await host.read(timeout=0.0005)))
+                    quiet = 0
+            got.append((loop.time(), b"|"))  # the line's replies end here
+            device.interpreter.run_text = interpreter_run  # type: ignore[method-assign]
+        await host.aclose()
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        return got
+
+    return run_sim(main())
+
+
+def test_the_served_fast_path_is_the_plain_serve() -> None:
+    fast, plain = _served(plain=False), _served(plain=True)
+    assert fast == plain
+    data = b"".join(d for _, d in fast)
+    assert b"?" in data and data.count(b":") > 20 and len({t for t, _ in fast}) > 10
+
