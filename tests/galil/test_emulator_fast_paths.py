@@ -7,7 +7,9 @@
   samples: the same events in the same order, seen by callbacks and tasks at the same times;
 * ``transport.serve``'s commands answered without coroutines against every command through
   ``_answer`` and ``execute``: the same reply bytes at the same simulated times, through trip
-  points, refusals, a download, mute and slow replies and a failing command.
+  points, refusals, a download, mute and slow replies and a failing command;
+* the interpreter's memoised readings and literal fields against ``format_number`` and
+  ``coerce(evaluate(...))``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from emulators.galil1816.device import EmulatorConfig, Galil1816
 from emulators.galil1816.motions import SampleIO
 from wamcell.clock import Clock, SimClock, run_sim
 from wamcell.errors import LinkTimeout
-from wamcell.protocols.galil import StopCode
+from wamcell.protocols.galil import StopCode, encode_reply
 
 
 class _PlainAxis(Axis):
@@ -346,3 +348,52 @@ def test_the_served_fast_path_is_the_plain_serve() -> None:
     data = b"".join(d for _, d in fast)
     assert b"?" in data and data.count(b":") > 20 and len({t for t, _ in fast}) > 10
 
+
+def test_the_memoised_readings_and_literal_fields_are_the_plain_ones() -> None:
+    from emulators.galil1816.interpreter import _formatted, _number_field
+    from wamcell.protocols.galil import COMMANDS, Data, NumberFormat, coerce, evaluate, format_number
+    from wamcell.protocols.galil.expr import Num
+
+    formats = [NumberFormat(10, 0), NumberFormat(4, 2), NumberFormat(2, 0), NumberFormat(10, 4)]
+    for value in (0.0, -0.0, 1.0, -1.0, 314500.0, -2.5, 1e12, float("nan"), float("inf")):
+        for fmt in formats:
+            for lz in (False, True):
+                for _ in range(2):  # the miss, then the hit
+                    assert _formatted(value, fmt, lz) == Data(format_number(value, fmt, leading_zeros=lz))
+    for name in ("PA", "SP", "AC", "KP", "ER"):
+        spec = COMMANDS[name].fields[0]
+        for v in (0.0, -0.0, 1.0, 3.3, -7.0, 20000.0, 1e9, 1e12, -1e12):
+            for _ in range(2):
+                try:
+                    want: float | str = coerce(spec, evaluate(Num(v), None))  # type: ignore[arg-type]
+                except Exception as exc:
+                    want = repr(exc)
+                try:
+                    got: float | str = _number_field(spec, Num(v))
+                except Exception as exc:
+                    got = repr(exc)
+                assert got == want and str(got) == str(want), (name, v)
+
+    async def main() -> list[tuple[str, int, bytes]]:
+        dev = Galil1816(SimClock(), EmulatorConfig(start_m=0.05))
+        out = []
+        for text in ("PF 4.2", "TPX", "LZ 0", "TPX", "PF 10.0", "LZ 1", "PA 99999999999", "TC", "DP -5",
+                     "TPX", "TEX", "TDX", "SCX", "PA -0", "SP 30000", "PR 4000", "BG", *["TPX"] * 20,
+                     "PA 7", "PT 1", "PA 7", *["TPX"] * 20):
+            for _ in range(7):
+                dev.sample()
+            reply = await dev.execute(text)
+            out.append((text, dev.interpreter.g.tc, b"" if reply is None else encode_reply(reply)))
+        return out
+
+    from emulators.galil1816 import interpreter
+
+    got = run_sim(main())
+    with pytest.MonkeyPatch.context() as m:  # the plain functions, without their memos
+        m.setattr(interpreter, "_formatted", _formatted.__wrapped__)
+        m.setattr(interpreter, "_number_field", _number_field.__wrapped__)
+        assert got == run_sim(main())
+    assert got[:9] == [("PF 4.2", 0, b":"), ("TPX", 0, b" 0.00\r\n:"), ("LZ 0", 0, b":"),
+                       ("TPX", 0, b"0000.00\r\n:"), ("PF 10.0", 0, b":"), ("LZ 1", 0, b":"),
+                       ("PA 99999999999", 6, b"?"), ("TC", 0, b" 6\r\n:"), ("DP -5", 0, b":")]
+    assert ("TPX", 0, b" -5\r\n:") in got and len({r for t, _, r in got if t == "TPX"}) > 20
