@@ -212,20 +212,17 @@ class Galil1816:
         self._next_t = self.clock.now()
         await every(self.clock, self._sample_step, self._next_t)
 
-    def _sampled(self) -> None:
-        """One sample of :meth:`run` (external physics) at its time, and the next one's time."""
+    def _sample_step(self) -> float:
+        """One step of :meth:`run` (:func:`wamcell.clock.every`; external physics): the sample
+        at its time, and the time of the next one (skipping ahead past ``MAX_BEHIND``)."""
         self.sample()
-        self._next_t += self.axis.dt
-        behind = (self.clock.now() - self._next_t) / self.axis.dt
+        dt = self.axis.dt
+        next_t = self._next_t = self._next_t + dt
+        behind = (self.clock.now() - next_t) / dt
         if behind > MAX_BEHIND:
             self.skipped_samples += int(behind)
-            self._next_t = self.clock.now() + self.axis.dt
-
-    def _sample_step(self) -> float:
-        """One step of :meth:`run` (:func:`wamcell.clock.every`): the sample, and the time of
-        the next one."""
-        self._sampled()
-        return self._next_t
+            next_t = self._next_t = self.clock.now() + dt
+        return next_t
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:

@@ -9,13 +9,16 @@
   ``_answer`` and ``execute``: the same reply bytes at the same simulated times, through trip
   points, refusals, a download, mute and slow replies and a failing command;
 * the interpreter's memoised readings and literal fields against ``format_number`` and
-  ``coerce(evaluate(...))``.
+  ``coerce(evaluate(...))``;
+* the profiler's ``approach`` with ``braking_speed`` and ``ramp`` written out against the
+  composition of those two.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -397,3 +400,40 @@ def test_the_memoised_readings_and_literal_fields_are_the_plain_ones() -> None:
                        ("TPX", 0, b"0000.00\r\n:"), ("PF 10.0", 0, b":"), ("LZ 1", 0, b":"),
                        ("PA 99999999999", 6, b"?"), ("TC", 0, b" 6\r\n:"), ("DP -5", 0, b":")]
     assert ("TPX", 0, b" -5\r\n:") in got and len({r for t, _, r in got if t == "TPX"}) > 20
+
+
+def _plain_approach(p: float, v: float, target: float, *, vmax: float, acc: float, dec: float,
+                    dt: float) -> tuple[float, float, bool]:
+    """``profiler.approach`` as first written, through ``braking_speed`` and ``ramp``."""
+    from emulators.galil1816.profiler import _EPS, braking_speed, ramp
+
+    d = target - p
+    if abs(d) <= _EPS and abs(v) <= dec * dt + _EPS:
+        return target, 0.0, True
+    v_des = math.copysign(min(vmax, braking_speed(d, dec, dt)), d) if abs(d) > _EPS else 0.0
+    v_new = ramp(v, v_des, acc, dec, dt)
+    step = v_new * dt
+    if v_new * d > 0 and abs(step) >= abs(d) - _EPS and abs(v_new) <= dec * dt + _EPS:
+        return target, v_new, False
+    return p + step, v_new, False
+
+
+def test_the_written_out_approach_is_the_plain_one() -> None:
+    import random
+
+    from emulators.galil1816.profiler import approach
+
+    rng = random.Random(7)
+    special = [0.0, -0.0, 1e-10, -1e-10, 1e-9, 0.5, 1.0, 100000.0, -100000.0]
+    outcomes = set()
+    for _ in range(200_000):
+        p = rng.choice([rng.uniform(-1e6, 1e6), float(rng.randint(-5, 5)), rng.choice(special)])
+        target = p + rng.choice([rng.uniform(-3e4, 3e4), rng.uniform(-3, 3), rng.choice(special)])
+        v = rng.choice([rng.uniform(-2e5, 2e5), rng.uniform(-300, 300), rng.choice(special)])
+        kw = {"vmax": rng.choice([100000.0, 2000.0, 256.0, 0.0]), "acc": rng.choice([256000.0, 1024.0]),
+              "dec": rng.choice([256000.0, 1024.0, 2048.0]), "dt": rng.choice([0.001, 0.0005, 0.002])}
+        got, want = approach(p, v, target, **kw), _plain_approach(p, v, target, **kw)
+        signs = [math.copysign(1, x) for x in got[:2]], [math.copysign(1, x) for x in want[:2]]
+        assert got == want and signs[0] == signs[1]
+        outcomes.add((want[2], want[0] == target, want[1] == 0.0, abs(want[1]) < abs(v), v * target < 0))
+    assert len(outcomes) >= 8  # arrived, landing, stopped, braking, speeding up, toward and away
