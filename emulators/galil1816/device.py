@@ -212,46 +212,37 @@ class Galil1816:
         self._next_t = self.clock.now()
         await every(self.clock, self._sample_step, self._next_t)
 
-    def _sample_step(self) -> float:
-        """One step of :meth:`run` (:func:`wamcell.clock.every`; external physics): the sample
-        at its time, and the time of the next one (skipping ahead past ``MAX_BEHIND``)."""
+    def _sampled(self) -> None:
+        """One sample of :meth:`run` (external physics) at its time, and the next one's time."""
         self.sample()
-        dt = self.axis.dt
-        next_t = self._next_t = self._next_t + dt
-        behind = (self.clock.now() - next_t) / dt
+        self._next_t += self.axis.dt
+        behind = (self.clock.now() - self._next_t) / self.axis.dt
         if behind > MAX_BEHIND:
             self.skipped_samples += int(behind)
-            next_t = self._next_t = self.clock.now() + dt
-        return next_t
+            self._next_t = self.clock.now() + self.axis.dt
+
+    def _sample_step(self) -> float:
+        """One step of :meth:`run` (:func:`wamcell.clock.every`): the sample, and the time of
+        the next one."""
+        self._sampled()
+        return self._next_t
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:
         """Run one command's text; returns its reply (None when muted)."""
-        return await self.finish(self.run_command(text))
-
-    def run_command(self, text: str) -> Reply | Wait:
-        """The first half of :meth:`execute`, synchronous: catch up, then run the command.
-        Returns its reply, or the :class:`Wait` that holds its ``:`` (give it to :meth:`finish`)."""
         self.advance()
-        return self.interpreter.run_text(text)
-
-    async def finish(self, result: Reply | Wait) -> Reply | None:
-        """The second half of :meth:`execute`: hold a Wait's ``:``, the reply delay, the mute."""
+        result = self.interpreter.run_text(text)
         reply = await self._wait(result) if isinstance(result, Wait) else result
-        delay = self.reply_delay_s()
+        delay = self.config.reply_latency_s + self.faults.slow_reply_s
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply
-
-    def reply_delay_s(self) -> float:
-        """What :meth:`finish` waits before a reply, s (``reply_latency_s`` + ``slow_reply_s``)."""
-        return self.config.reply_latency_s + self.faults.slow_reply_s
 
     async def download(self, item: Download) -> Reply | None:
         """Answer the end of a ``DL`` (see :meth:`Interpreter.download`)."""
         self.advance()
         reply = self.interpreter.download(item)
-        delay = self.reply_delay_s()
+        delay = self.config.reply_latency_s + self.faults.slow_reply_s
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply

@@ -82,13 +82,13 @@ async def test_a_pipelining_client_that_never_reads_does_not_stall_another(emula
     async with emulator() as emu:
         device = emu.device
         executed = [0]
-        run_command = device.run_command  # every command of every path runs through it
+        execute = device.execute
 
-        def counted(text: str) -> object:
+        async def counted(text: str) -> object:
             executed[0] += 1
-            return run_command(text)
+            return await execute(text)
 
-        device.run_command = counted  # type: ignore[assignment,method-assign]
+        device.execute = counted  # type: ignore[assignment,method-assign]
         a, b = await emu.client(), await emu.client()
         try:
             quiet, _ = await _tp_delays(b, 20, executed)
