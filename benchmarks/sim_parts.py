@@ -11,6 +11,15 @@ approach/move variant of the scenario (the determinism test's), quick to rerun; 
 split into the start-up (homing) and the control phase (both daemons cycling).
 
 The timers cost a few µs per call; the total is printed beside the plain wall time.
+
+Last, a **CPU budget for real time**: in ``--realtime`` the cell (plant, truth, the puck and Galil
+emulators) is one process and each arm daemon (law, cycle, drivers, estimator, ring, telemetry)
+another, on the same machine. The control phase's figures, less what the timers themselves
+cost (measured here: a wrapped no-op call against a plain one), give the cores each process
+would need at the scenario's rate: ``cores_needed_lower_bound=`` against ``cores=``. It is a
+lower bound: it leaves out the asyncio loop and glue (the wall time no part claims), the
+in-memory links (socketcand/TCP and zenoh in real time, dearer), and the real-time run's own
+I/O. Above the machine's cores, no scheduling of those processes can hold the rate.
 """
 
 from __future__ import annotations
@@ -79,6 +88,64 @@ class _Stepped:
                 value, exc = (yield y), None
             except BaseException as e:  # cancellation and friends go into the coroutine
                 value, exc = None, e
+
+
+#: which process of a ``--realtime`` run each part runs in (the in-memory links have no
+#: real-time counterpart of the same cost: socketcand/TCP and zenoh take their place).
+PROCESS: dict[str, str] = {
+    "plant substeps": "cell", "plant sync/ports": "cell", "truth": "cell",
+    "rest (homing)": "cell", "grasp operator": "cell", "puck emulator": "cell",
+    "galil emulator": "cell", "direct pucks/rail": "cell",
+    "law": "daemons", "daemon cycle (rest of)": "daemons", "puck driver": "daemons",
+    "rail driver": "daemons", "estimator (Kalman)": "daemons", "ring": "daemons",
+    "telemetry": "daemons",
+}
+
+
+def budget(us_per_period: dict[str, float], calls_per_period: dict[str, float],
+           overhead_us: float, period_us: float) -> dict[str, float]:
+    """Cores each real-time process needs, from one phase's figures.
+
+    ``us_per_period``: µs of wall time per control period, by part (timed); ``calls_per_period``:
+    timed calls per period, by part; ``overhead_us``: what one timed call adds (µs), taken off
+    each part's figure (never below 0); ``period_us``: the control period, µs. Returns
+    ``cell`` and ``daemons`` (both arms) in cores, and ``total``: a lower bound, since the
+    untimed loop and glue, and the transports, are not in it. Parts not in :data:`PROCESS`
+    are left out.
+    """
+    cores = {"cell": 0.0, "daemons": 0.0}
+    for part, us in us_per_period.items():
+        where = PROCESS.get(part)
+        if where is not None:
+            cores[where] += max(us - calls_per_period.get(part, 0.0) * overhead_us, 0.0) / period_us
+    cores["total"] = cores["cell"] + cores["daemons"]
+    return cores
+
+
+def timer_overhead_us(n: int = 200_000) -> float:
+    """What wrapping adds to one call, µs: a wrapped no-op against the plain one (best of 3)."""
+    class _Probe:
+        def noop(self) -> None:
+            return None
+
+    plain = _Probe().noop
+    saved = T.phase
+    wrap(_Probe, "noop", "(timer probe)")
+    timed = _Probe().noop
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            plain()
+        t1 = time.perf_counter()
+        for _ in range(n):
+            timed()
+        t2 = time.perf_counter()
+        best = min(best, ((t2 - t1) - (t1 - t0)) / n * 1e6)
+    for key in [k for k in T.total if k[1] == "(timer probe)"]:
+        del T.total[key], T.calls[key]
+    T.phase = saved
+    return max(best, 0.0)
 
 
 def wrap(cls: Any, name: str, part: str) -> None:
@@ -230,6 +297,16 @@ def main(argv: list[str] | None = None) -> int:
           + f"{sum(tot[ph] * sim[ph] for ph in sim) / t_end:>13.1f}")
     print(f"wall per 2 ms of sim overall: {wall / t_end * 0.002 * 1e6:.1f} µs "
           f"(the rest: asyncio loop, untimed glue, timer overhead)")
+    period_us = sc.period_s * 1e6
+    ctl = max(sim["control"], 1e-9)
+    ctl_us = {p: T.total.get(("control", p), 0.0) / ctl * sc.period_s * 1e6 for p in parts}
+    ctl_calls = {p: T.calls.get(("control", p), 0) / ctl * sc.period_s for p in parts}
+    overhead = timer_overhead_us()
+    need = budget(ctl_us, ctl_calls, overhead, period_us)
+    print(f"CPU budget for --realtime at {1 / sc.period_s:.0f} Hz, control phase, timer cost "
+          f"{overhead:.2f} µs a call taken off (lower bound: no loop, glue or transport): "
+          f"cell {need['cell']:.2f} cores, both arm daemons {need['daemons']:.2f} cores")
+    print(f"cores_needed_lower_bound={need['total']:.2f} cores={os.cpu_count()}")
     return 0
 
 
