@@ -64,6 +64,7 @@ TELL_POSITION = MaskCommand("TP", "A")
 TC1 = FieldCommand("TC", (Num(1),))
 STOP = MaskCommand("ST")
 BG_FLAG = Message((Value(Operand("BG", "A")),))
+PA_FIELD = COMMANDS["PA"].fields[0]
 
 
 def _set(mnemonic: str, value: float) -> FieldCommand:
@@ -78,6 +79,14 @@ def _cycle_line(target: int) -> tuple[tuple[Command, Command], bytes]:
     builds no command and encodes nothing."""
     commands = (TELL_POSITION, _set("PA", target))
     return commands, encode_line(commands, xyzw=True)
+
+
+@functools.lru_cache(maxsize=4096)
+def _position(text: str) -> int:
+    """The encoder count (counts) a ``TPX`` reply's text gives: ``int(parse_numbers(text)[0])``,
+    memoised, as a standing sled answers the same text every cycle. A text that does not
+    parse raises each time, as before (errors are not cached)."""
+    return int(parse_numbers(text)[0])
 
 
 class RailDriver:
@@ -263,7 +272,7 @@ class RailDriver:
     async def cycle(self, target_counts: int) -> int:
         """``TPX;PA n`` (A.1.2): the encoder position now, and the new PT target. Raises
         LinkTimeout (the caller decides whether to ride through), DeviceError, ProtocolError."""
-        target = int(coerce(COMMANDS["PA"].fields[0], target_counts))
+        target = int(coerce(PA_FIELD, target_counts))
         try:
             if not self.tracking:
                 await self._enter_tracking()
@@ -271,7 +280,7 @@ class RailDriver:
             replies = await self.request(commands, timeout=self.config.cycle_timeout_s, line=line)
             if not isinstance(replies[0], Data) or isinstance(replies[1], Data):
                 raise ProtocolError(f"{self.config.name}: TPX;PA answered {replies!r}")
-            return int(parse_numbers(replies[0].text)[0])
+            return _position(replies[0].text)
         except LinkTimeout:
             if self.consecutive_timeouts >= self.config.max_timeouts:
                 self.log.warning("%s: %d timeouts in a row: reconnecting", self.config.name,

@@ -193,20 +193,25 @@ class Axis:
         :meth:`Move.advance`, without the :class:`SampleIO` and :class:`Step` of the other modes.
         """
         faults = self.faults
+        geo = self.geometry
         x = self.rail.position()
         raw_before = self._raw
-        if not faults.encoder_stuck:
-            self._raw = self.geometry.counts(x)
-        index_raw = None if faults.encoder_stuck else self.geometry.index_crossed(raw_before, self._raw)
-        if self._ce_scale == 1.0:
-            self.tp = self._raw + self.offset
+        if faults.encoder_stuck:
+            raw, index_raw = raw_before, None
         else:
-            self.tp = self._encode(self._raw) + self.offset
+            raw = self._raw = math.floor(x * geo.counts_per_m + 0.5)  # geo.counts(x)
+            index_raw = None if raw == raw_before else geo.index_crossed(raw_before, raw)
+        if self._ce_scale == 1.0:
+            self.tp = raw + self.offset
+        else:
+            self.tp = self._encode(raw) + self.offset
             index_raw = None if index_raw is None else self._encode(index_raw)
         if faults.amplifier and self.motor_on:
             self._motor_off(StopCode.AMPLIFIER_FAULT)
-        self._supervise_limits(x)
         motion = self.motion
+        if motion is not None and self.rv != 0.0 and type(motion) is not Stop:
+            self._supervise_limits(x)
+            motion = self.motion
         if motion is not None:
             zero_at: float | None = None
             if type(motion) is Move:
@@ -253,24 +258,37 @@ class Axis:
                 self.motion = Stop(code, "SD")
 
     def _servo(self) -> None:
+        """The filter, the amplifier and the error supervision of one sample (module note).
+
+        Each setting is read once, on locals; the floats are the same operations in the same
+        order as ``max(-il, min(il, x))`` and friends (``a if a < b else b`` is ``min(b, a)``
+        exactly, NaN included)."""
         s = self.settings
-        e = (self.rp if self._ref is None else self._ref) - self.tp
+        ref = self._ref
+        e = (self.rp if ref is None else ref) - self.tp
         if not self.motor_on:
-            self.volts = 0.0
+            volts = 0.0
         else:
             il = abs(s["IL"])
-            self._integral += e
-            i_volts = max(-il, min(il, s["KI"] / 8 * self._integral * DAC_VOLTS_PER_UNIT))
-            if s["KI"]:
-                self._integral = i_volts / (s["KI"] / 8 * DAC_VOLTS_PER_UNIT)  # anti-windup
+            ki = s["KI"]
+            integral = self._integral + e
+            i_volts = ki / 8 * integral * DAC_VOLTS_PER_UNIT
+            i_volts = i_volts if i_volts < il else il
+            i_volts = i_volts if i_volts > -il else -il
+            if ki:
+                integral = i_volts / (ki / 8 * DAC_VOLTS_PER_UNIT)  # anti-windup
+            self._integral = integral
             u = (s["KP"] * e + s["KD"] * (e - self._e_prev)) * DAC_VOLTS_PER_UNIT + i_volts + s["OF"]
-            self.volts = max(-s["TL"], min(s["TL"], u))
+            tl = s["TL"]
+            volts = u if u < tl else tl
+            volts = volts if volts > -tl else -tl
+        self.volts = volts
         self._e_prev = e
-        force = 0.0 if self.faults.amplifier else self.volts * self.servo.force_per_volt
+        force = 0.0 if self.faults.amplifier else volts * self.servo.force_per_volt
         self.rail.set_force(force if s["MT"] > 0 else -force)
         er = s["ER"]
-        self.error_flag = er >= 0 and abs(e) > er
-        if self.error_flag and int(s["OE"]) & 1 and self.motor_on:
+        error = self.error_flag = er >= 0 and abs(e) > er
+        if error and int(s["OE"]) & 1 and self.motor_on:
             self._motor_off(StopCode.OFF_ON_ERROR)
 
     # ------------------------------------------------------------------ state changes

@@ -212,37 +212,46 @@ class Galil1816:
         self._next_t = self.clock.now()
         await every(self.clock, self._sample_step, self._next_t)
 
-    def _sampled(self) -> None:
-        """One sample of :meth:`run` (external physics) at its time, and the next one's time."""
+    def _sample_step(self) -> float:
+        """One step of :meth:`run` (:func:`wamcell.clock.every`; external physics): the sample
+        at its time, and the time of the next one (skipping ahead past ``MAX_BEHIND``)."""
         self.sample()
-        self._next_t += self.axis.dt
-        behind = (self.clock.now() - self._next_t) / self.axis.dt
+        dt = self.axis.dt
+        next_t = self._next_t = self._next_t + dt
+        behind = (self.clock.now() - next_t) / dt
         if behind > MAX_BEHIND:
             self.skipped_samples += int(behind)
-            self._next_t = self.clock.now() + self.axis.dt
-
-    def _sample_step(self) -> float:
-        """One step of :meth:`run` (:func:`wamcell.clock.every`): the sample, and the time of
-        the next one."""
-        self._sampled()
-        return self._next_t
+            next_t = self._next_t = self.clock.now() + dt
+        return next_t
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:
         """Run one command's text; returns its reply (None when muted)."""
+        return await self.finish(self.run_command(text))
+
+    def run_command(self, text: str) -> Reply | Wait:
+        """The first half of :meth:`execute`, synchronous: catch up, then run the command.
+        Returns its reply, or the :class:`Wait` that holds its ``:`` (give it to :meth:`finish`)."""
         self.advance()
-        result = self.interpreter.run_text(text)
+        return self.interpreter.run_text(text)
+
+    async def finish(self, result: Reply | Wait) -> Reply | None:
+        """The second half of :meth:`execute`: hold a Wait's ``:``, the reply delay, the mute."""
         reply = await self._wait(result) if isinstance(result, Wait) else result
-        delay = self.config.reply_latency_s + self.faults.slow_reply_s
+        delay = self.reply_delay_s()
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply
+
+    def reply_delay_s(self) -> float:
+        """What :meth:`finish` waits before a reply, s (``reply_latency_s`` + ``slow_reply_s``)."""
+        return self.config.reply_latency_s + self.faults.slow_reply_s
 
     async def download(self, item: Download) -> Reply | None:
         """Answer the end of a ``DL`` (see :meth:`Interpreter.download`)."""
         self.advance()
         reply = self.interpreter.download(item)
-        delay = self.config.reply_latency_s + self.faults.slow_reply_s
+        delay = self.reply_delay_s()
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply

@@ -44,7 +44,8 @@ from wamcell.protocols.galil import (
     format_tc1,
     parse_command,
 )
-from wamcell.protocols.galil.commands import ReplyFormat
+from wamcell.protocols.galil.commands import FieldSpec, ReplyFormat
+from wamcell.protocols.galil.expr import Num, fixed
 from wamcell.protocols.galil.message import pack_string, render_message
 from wamcell.protocols.galil.tables import INTEGER
 
@@ -105,6 +106,22 @@ _READERS: Final[dict[str, Callable[[Axis], float]]] = {
 #: repeats the same few texts every cycle (``TPX``, ``PA n`` while the sled stands); a text
 #: that does not parse raises each time, as before (errors are not cached)
 _parse = functools.lru_cache(maxsize=1024)(parse_command)
+
+
+@functools.lru_cache(maxsize=4096)
+def _formatted(value: float, fmt: NumberFormat, leading_zeros: bool) -> Data:
+    """The data reply of a number: ``Data(format_number(value, fmt, leading_zeros=...))``,
+    memoised (a standing sled's ``TPX`` every cycle). Keys equal as numbers print alike
+    (0.0 and -0.0 both print as 0)."""
+    return Data(format_number(value, fmt, leading_zeros=leading_zeros))
+
+
+@functools.lru_cache(maxsize=4096)
+def _number_field(spec: FieldSpec, number: Num) -> float:
+    """A literal field's value: ``coerce(spec, evaluate(number, env))``, which reads nothing of
+    the env for a :class:`Num`, memoised (``PA n`` every cycle); a value out of range raises
+    each time, as before (errors are not cached)."""
+    return coerce(spec, fixed(number.value))
 
 
 class Interpreter:
@@ -190,11 +207,15 @@ class Interpreter:
     def _fields(self, cmd: FieldCommand) -> Reply | Wait:
         spec = COMMANDS[cmd.mnemonic]
         if spec.kind is Kind.AXIS:
-            if any(f is not None for f in cmd.fields[1:]):
+            fields = cmd.fields
+            if len(fields) > 1 and any(f is not None for f in fields[1:]):
                 raise CommandError(ErrorCode.OPERAND, f"{cmd.mnemonic}: the DMC-1816 has axis A only")
-            if not cmd.fields or cmd.fields[0] is None:
+            if not fields or fields[0] is None:
                 return OK
-            first = cmd.fields[0]
+            first = fields[0]
+            if type(first) is Num:
+                self.axis.set(cmd.mnemonic, _number_field(spec.fields[0], first))
+                return OK
             if isinstance(first, Query):
                 if not spec.queryable:
                     raise CommandError(ErrorCode.QUESTION_MARK, f"{cmd.mnemonic} cannot be interrogated")
@@ -301,7 +322,10 @@ class Interpreter:
             raise CommandError(ErrorCode.OPERAND, f"{cmd.mnemonic}{cmd.axes}: the DMC-1816 has axis A only")
         spec = COMMANDS[cmd.mnemonic]
         if spec.returns_data:
-            return Data(self._format(self._reading(cmd.mnemonic), spec.fmt))
+            value, fmt = self._reading(cmd.mnemonic), spec.fmt  # self._format, with its memo
+            number = self.g.pf if fmt == "PF" else self.g.vf if fmt == "VF" else fmt
+            assert isinstance(number, NumberFormat)
+            return _formatted(value, number, self._lz0)
         ax = self.axis
         if cmd.mnemonic in ("AM", "MC"):
             if ax.pt:

@@ -40,14 +40,27 @@ def braking_speed(distance: float, dec: float, dt: float) -> float:
 def approach(
     p: float, v: float, target: float, *, vmax: float, acc: float, dec: float, dt: float
 ) -> tuple[float, float, bool]:
-    """One sample toward ``target``; returns (position, velocity, arrived)."""
+    """One sample toward ``target``; returns (position, velocity, arrived).
+
+    :func:`braking_speed` and :func:`ramp` are written out here, on locals (a PT-tracking
+    axis calls this every servo sample): the same floats by the same operations."""
     d = target - p
-    if abs(d) <= _EPS and abs(v) <= dec * dt + _EPS:
+    dec_step = dec * dt
+    if abs(d) <= _EPS and abs(v) <= dec_step + _EPS:
         return target, 0.0, True
-    v_des = math.copysign(min(vmax, braking_speed(d, dec, dt)), d) if abs(d) > _EPS else 0.0
-    v_new = ramp(v, v_des, acc, dec, dt)
+    if abs(d) > _EPS:
+        h = dec_step / 2  # braking_speed(d, dec, dt)
+        v_des = math.copysign(min(vmax, -h + math.sqrt(h * h + 2 * dec * abs(d))), d)
+    else:
+        v_des = 0.0
+    if v * v_des < 0:  # ramp(v, v_des, acc, dec, dt)
+        v_new = v - math.copysign(min(dec_step, abs(v)), v)
+    elif abs(v_des) > abs(v):
+        v_new = v + math.copysign(min(acc * dt, abs(v_des) - abs(v)), v_des)
+    else:
+        v_new = v - math.copysign(min(dec_step, abs(v) - abs(v_des)), v) if v else 0.0
     step = v_new * dt
-    if v_new * d > 0 and abs(step) >= abs(d) - _EPS and abs(v_new) <= dec * dt + _EPS:
+    if v_new * d > 0 and abs(step) >= abs(d) - _EPS and abs(v_new) <= dec_step + _EPS:
         # the last step lands on the target; the speed drops to 0 at the next sample
         return target, v_new, False
     return p + step, v_new, False

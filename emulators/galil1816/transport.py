@@ -28,6 +28,7 @@ import socket
 from typing import Final
 
 from emulators.galil1816.device import CLIENT_GONE, Galil1816
+from emulators.galil1816.interpreter import Wait
 from wamcell.errors import LinkClosed, LinkTimeout
 from wamcell.links.base import ByteStream
 from wamcell.links.stream import AsyncioStream, PtyStream, StreamServer, open_pty
@@ -37,6 +38,7 @@ from wamcell.protocols.galil import (
     Download,
     ErrorCode,
     LineOverflow,
+    RawCommand,
     Reply,
     encode_reply,
 )
@@ -75,7 +77,12 @@ async def serve(device: Galil1816, stream: ByteStream, *, serial: bool = False,
                 await stream.write(data)
             out = bytearray()
             for n, item in enumerate(framer.feed(data), 1):
-                reply = await _answer(device, item)
+                if type(item) is RawCommand and not device.reply_delay_s() > 0:
+                    reply = _answer_now(device, item)
+                    if isinstance(reply, Wait):
+                        reply = await _answer(device, item, reply)
+                else:
+                    reply = await _answer(device, item)
                 if reply is not None:
                     out += encode_reply(reply)
                 if n % COMMANDS_PER_TURN == 0:  # the other clients get their turn
@@ -89,18 +96,41 @@ async def serve(device: Galil1816, stream: ByteStream, *, serial: bool = False,
         return
 
 
-async def _answer(device: Galil1816, item: CommandItem) -> Reply | None:
+async def _answer(device: Galil1816, item: CommandItem, ran: Reply | Wait | None = None) -> Reply | None:
+    """The reply to ``item`` (None when muted); ``ran`` is the result of the command if it has
+    already run (:func:`_answer_now`'s Wait)."""
     try:
         if isinstance(item, LineOverflow):
             return device.refuse()
         if isinstance(item, Download):
             return await device.download(item)
-        return await device.execute(item.text)
+        return await device.finish(device.run_command(item.text) if ran is None else ran)
     except LinkClosed:
         raise  # the client left during a trip point: the session ends (serve returns)
     except Exception as exc:
-        log.error("galil1816: %r failed inside the emulator: %s: %s", item, type(exc).__name__, exc)
+        _failed(item, exc)
         return device.refuse(ErrorCode.UNRECOGNIZED)
+
+
+def _answer_now(device: Galil1816, item: RawCommand) -> Reply | Wait | None:
+    """:func:`_answer` of a command with no reply delay, without its coroutines (a cycle's
+    ``TPX`` and ``PA n``): the reply (None when muted), or the command's :class:`Wait` when it
+    holds its ``:`` (it has run: the caller gives it to ``_answer``). :meth:`Galil1816.finish`
+    would neither wait nor sleep for the others, so this is its reply, at the same turn."""
+    try:
+        result = device.run_command(item.text)
+    except LinkClosed:
+        raise
+    except Exception as exc:
+        _failed(item, exc)
+        return device.refuse(ErrorCode.UNRECOGNIZED)
+    if isinstance(result, Wait):
+        return result
+    return None if device.faults.mute else result
+
+
+def _failed(item: CommandItem, exc: Exception) -> None:
+    log.error("galil1816: %r failed inside the emulator: %s: %s", item, type(exc).__name__, exc)
 
 
 def _name(stream: ByteStream) -> str:

@@ -4,12 +4,21 @@
   snapshot renewed only when they change) against the sample as first written, kept here as
   the reference, through homing, PT tracking, a jog, a stop, limits and faults;
 * :meth:`Galil1816.run` on simulated time (loop callbacks) against the task that slept between
-  samples: the same events in the same order, seen by callbacks and tasks at the same times.
+  samples: the same events in the same order, seen by callbacks and tasks at the same times;
+* ``transport.serve``'s commands answered without coroutines against every command through
+  ``_answer`` and ``execute``: the same reply bytes at the same simulated times, through trip
+  points, refusals, a download, mute and slow replies and a failing command;
+* the interpreter's memoised readings and literal fields against ``format_number`` and
+  ``coerce(evaluate(...))``;
+* the profiler's ``approach`` with ``braking_speed`` and ``ramp`` written out against the
+  composition of those two.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -17,16 +26,18 @@ import numpy as np
 import pytest
 
 from emulators.galil1816 import device as device_module
-from emulators.galil1816.axis import Axis
+from emulators.galil1816.axis import DAC_VOLTS_PER_UNIT, Axis
 from emulators.galil1816.device import EmulatorConfig, Galil1816
 from emulators.galil1816.motions import SampleIO
 from wamcell.clock import Clock, SimClock, run_sim
-from wamcell.protocols.galil import StopCode
+from wamcell.errors import LinkTimeout
+from wamcell.protocols.galil import StopCode, encode_reply
 
 
 class _PlainAxis(Axis):
     """The sample as first written: the rail read by every method that needs it, a SampleIO
-    and a Step for every mode."""
+    and a Step for every mode, the encoder and the limits through the geometry's methods, the
+    servo's settings read where they are used and clamped by min/max."""
 
     def sample(self) -> None:
         raw_before = self._raw
@@ -56,6 +67,26 @@ class _PlainAxis(Axis):
             self._smooth()
         self._servo()
         self._history.append(self.tp)
+
+    def _servo(self) -> None:
+        s = self.settings
+        e = self.reference - self.tp
+        if not self.motor_on:
+            self.volts = 0.0
+        else:
+            il = abs(s["IL"])
+            self._integral += e
+            i_volts = max(-il, min(il, s["KI"] / 8 * self._integral * DAC_VOLTS_PER_UNIT))
+            if s["KI"]:
+                self._integral = i_volts / (s["KI"] / 8 * DAC_VOLTS_PER_UNIT)  # anti-windup
+            u = (s["KP"] * e + s["KD"] * (e - self._e_prev)) * DAC_VOLTS_PER_UNIT + i_volts + s["OF"]
+            self.volts = max(-s["TL"], min(s["TL"], u))
+        self._e_prev = e
+        force = 0.0 if self.faults.amplifier else self.volts * self.servo.force_per_volt
+        self.rail.set_force(force if s["MT"] > 0 else -force)
+        self.error_flag = s["ER"] >= 0 and abs(e) > s["ER"]
+        if self.error_flag and int(s["OE"]) & 1 and self.motor_on:
+            self._motor_off(StopCode.OFF_ON_ERROR)
 
 
 class _PlainDevice(Galil1816):
@@ -234,3 +265,175 @@ def test_the_readings_table_reads_what_the_plain_readers_did() -> None:
     readings = run_sim(main())
     assert all(got == want for _, got, want in readings)
     assert len({got for m, got, _ in readings if m == "TP"}) > 100  # it moved
+
+
+async def _plain_serve(device: Galil1816, stream: Any) -> None:
+    """``transport.serve`` as first written: every command through ``_answer``'s coroutine
+    (and ``execute``'s)."""
+    from emulators.galil1816 import transport
+    from wamcell.errors import LinkClosed
+    from wamcell.protocols.galil import CommandFramer, encode_reply
+
+    framer = CommandFramer(max_line=device.config.max_line)
+    try:
+        while True:
+            data = await stream.read(4096)
+            out = bytearray()
+            for n, item in enumerate(framer.feed(data), 1):
+                reply = await transport._answer(device, item)
+                if reply is not None:
+                    out += encode_reply(reply)
+                if n % transport.COMMANDS_PER_TURN == 0:
+                    await stream.write(bytes(out))
+                    out.clear()
+                    await asyncio.sleep(0)
+            if out:
+                await stream.write(bytes(out))
+                await asyncio.sleep(0)
+    except LinkClosed:
+        return
+
+
+#: a host's lines, with the faults set before each: plain commands, refusals, a trip point
+#: (WT, AM: a Wait), a download, an over-long line, a command that fails inside, muted and
+#: delayed replies
+_LINES: list[tuple[bytes, dict[str, object]]] = [
+    (b"TPX;PA 1000\r", {}), (b"SP 30000;PR 4000;BG;TPX;TEX;RPX\r", {}), (b"WT 7;TPX;AM;TPX\r", {}),
+    (b"XYZ;PA 99999999999;TC1\r", {}), (b"TPX;PA 1000\r", {"mute": True}),
+    (b"TPX;PA 1000\r", {"mute": False, "slow_reply_s": 0.003}), (b"TPX;WT 2;TPX\r", {"slow_reply_s": 0.0}),
+    (b"DL\r#A\r\\\r", {}), (b"MG " + b"1" * 100 + b"\r", {}), (b"PT 1;PA 5000;TPX;PA 5000;TPX\r", {}),
+    (b"TPX;PA 5000\r" * 3, {}), (b"MG _TPA, _BGA\r", {}), (b"TPX;PA 5000\r", {"boom": True}),
+]
+
+
+def _served(plain: bool) -> list[tuple[float, bytes]]:
+    from emulators.galil1816 import transport
+    from wamcell.links.memory import memory_stream_pair
+
+    async def main() -> list[tuple[float, bytes]]:
+        device = Galil1816(SimClock(), EmulatorConfig(start_m=0.05))
+        host, end = memory_stream_pair("galil")
+        tasks = [asyncio.ensure_future(device.run()),
+                 asyncio.ensure_future((_plain_serve if plain else transport.serve)(device, end))]
+        loop = asyncio.get_running_loop()
+        got: list[tuple[float, bytes]] = []
+        interpreter_run = device.interpreter.run_text
+        for line, faults in _LINES:
+            for name, value in faults.items():
+                if name == "boom":  # a bug inside a command: '?' and one log line
+                    def boom(text: str) -> object:
+                        raise RuntimeError("boom")
+                    device.interpreter.run_text = boom  # type: ignore[method-assign,assignment]
+                else:
+                    device.set_fault(name, value)
+            await host.write(line)
+            quiet = 0
+            while quiet < 30 or device.axis.moving:  # every reply with the time it arrived
+                await asyncio.sleep(0.001)
+                quiet += 1
+                with contextlib.suppress(LinkTimeout):
+                    got.append((loop.time(), await host.read(timeout=0.0005)))
+                    quiet = 0
+            got.append((loop.time(), b"|"))  # the line's replies end here
+            device.interpreter.run_text = interpreter_run  # type: ignore[method-assign]
+        await host.aclose()
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        return got
+
+    return run_sim(main())
+
+
+def test_the_served_fast_path_is_the_plain_serve() -> None:
+    fast, plain = _served(plain=False), _served(plain=True)
+    assert fast == plain
+    data = b"".join(d for _, d in fast)
+    assert b"?" in data and data.count(b":") > 20 and len({t for t, _ in fast}) > 10
+
+
+def test_the_memoised_readings_and_literal_fields_are_the_plain_ones() -> None:
+    from emulators.galil1816.interpreter import _formatted, _number_field
+    from wamcell.protocols.galil import COMMANDS, Data, NumberFormat, coerce, evaluate, format_number
+    from wamcell.protocols.galil.expr import Num
+
+    formats = [NumberFormat(10, 0), NumberFormat(4, 2), NumberFormat(2, 0), NumberFormat(10, 4)]
+    for value in (0.0, -0.0, 1.0, -1.0, 314500.0, -2.5, 1e12, float("nan"), float("inf")):
+        for fmt in formats:
+            for lz in (False, True):
+                for _ in range(2):  # the miss, then the hit
+                    assert _formatted(value, fmt, lz) == Data(format_number(value, fmt, leading_zeros=lz))
+    for name in ("PA", "SP", "AC", "KP", "ER"):
+        spec = COMMANDS[name].fields[0]
+        for v in (0.0, -0.0, 1.0, 3.3, -7.0, 20000.0, 1e9, 1e12, -1e12):
+            for _ in range(2):
+                try:
+                    want: float | str = coerce(spec, evaluate(Num(v), None))  # type: ignore[arg-type]
+                except Exception as exc:
+                    want = repr(exc)
+                try:
+                    got: float | str = _number_field(spec, Num(v))
+                except Exception as exc:
+                    got = repr(exc)
+                assert got == want and str(got) == str(want), (name, v)
+
+    async def main() -> list[tuple[str, int, bytes]]:
+        dev = Galil1816(SimClock(), EmulatorConfig(start_m=0.05))
+        out = []
+        for text in ("PF 4.2", "TPX", "LZ 0", "TPX", "PF 10.0", "LZ 1", "PA 99999999999", "TC", "DP -5",
+                     "TPX", "TEX", "TDX", "SCX", "PA -0", "SP 30000", "PR 4000", "BG", *["TPX"] * 20,
+                     "PA 7", "PT 1", "PA 7", *["TPX"] * 20):
+            for _ in range(7):
+                dev.sample()
+            reply = await dev.execute(text)
+            out.append((text, dev.interpreter.g.tc, b"" if reply is None else encode_reply(reply)))
+        return out
+
+    from emulators.galil1816 import interpreter
+
+    got = run_sim(main())
+    with pytest.MonkeyPatch.context() as m:  # the plain functions, without their memos
+        m.setattr(interpreter, "_formatted", _formatted.__wrapped__)
+        m.setattr(interpreter, "_number_field", _number_field.__wrapped__)
+        assert got == run_sim(main())
+    assert got[:9] == [("PF 4.2", 0, b":"), ("TPX", 0, b" 0.00\r\n:"), ("LZ 0", 0, b":"),
+                       ("TPX", 0, b"0000.00\r\n:"), ("PF 10.0", 0, b":"), ("LZ 1", 0, b":"),
+                       ("PA 99999999999", 6, b"?"), ("TC", 0, b" 6\r\n:"), ("DP -5", 0, b":")]
+    assert ("TPX", 0, b" -5\r\n:") in got and len({r for t, _, r in got if t == "TPX"}) > 20
+
+
+def _plain_approach(p: float, v: float, target: float, *, vmax: float, acc: float, dec: float,
+                    dt: float) -> tuple[float, float, bool]:
+    """``profiler.approach`` as first written, through ``braking_speed`` and ``ramp``."""
+    from emulators.galil1816.profiler import _EPS, braking_speed, ramp
+
+    d = target - p
+    if abs(d) <= _EPS and abs(v) <= dec * dt + _EPS:
+        return target, 0.0, True
+    v_des = math.copysign(min(vmax, braking_speed(d, dec, dt)), d) if abs(d) > _EPS else 0.0
+    v_new = ramp(v, v_des, acc, dec, dt)
+    step = v_new * dt
+    if v_new * d > 0 and abs(step) >= abs(d) - _EPS and abs(v_new) <= dec * dt + _EPS:
+        return target, v_new, False
+    return p + step, v_new, False
+
+
+def test_the_written_out_approach_is_the_plain_one() -> None:
+    import random
+
+    from emulators.galil1816.profiler import approach
+
+    rng = random.Random(7)
+    special = [0.0, -0.0, 1e-10, -1e-10, 1e-9, 0.5, 1.0, 100000.0, -100000.0]
+    outcomes = set()
+    for _ in range(200_000):
+        p = rng.choice([rng.uniform(-1e6, 1e6), float(rng.randint(-5, 5)), rng.choice(special)])
+        target = p + rng.choice([rng.uniform(-3e4, 3e4), rng.uniform(-3, 3), rng.choice(special)])
+        v = rng.choice([rng.uniform(-2e5, 2e5), rng.uniform(-300, 300), rng.choice(special)])
+        kw = {"vmax": rng.choice([100000.0, 2000.0, 256.0, 0.0]), "acc": rng.choice([256000.0, 1024.0]),
+              "dec": rng.choice([256000.0, 1024.0, 2048.0]), "dt": rng.choice([0.001, 0.0005, 0.002])}
+        got, want = approach(p, v, target, **kw), _plain_approach(p, v, target, **kw)
+        signs = [math.copysign(1, x) for x in got[:2]], [math.copysign(1, x) for x in want[:2]]
+        assert got == want and signs[0] == signs[1]
+        outcomes.add((want[2], want[0] == target, want[1] == 0.0, abs(want[1]) < abs(v), v * target < 0))
+    assert len(outcomes) >= 8  # arrived, landing, stopped, braking, speeding up, toward and away

@@ -82,13 +82,13 @@ async def test_a_pipelining_client_that_never_reads_does_not_stall_another(emula
     async with emulator() as emu:
         device = emu.device
         executed = [0]
-        execute = device.execute
+        run_command = device.run_command  # every command of every path runs through it
 
-        async def counted(text: str) -> object:
+        def counted(text: str) -> object:
             executed[0] += 1
-            return await execute(text)
+            return run_command(text)
 
-        device.execute = counted  # type: ignore[assignment,method-assign]
+        device.run_command = counted  # type: ignore[assignment,method-assign]
         a, b = await emu.client(), await emu.client()
         try:
             quiet, _ = await _tp_delays(b, 20, executed)

@@ -56,14 +56,14 @@ def test_a_bug_behind_the_galil_catch_all_is_an_internal_error(fc: ModuleType,
                                                               monkeypatch: pytest.MonkeyPatch) -> None:
     from emulators.galil1816.device import Galil1816
 
-    real = Galil1816.execute
+    real = Galil1816.run_command  # every command of every serve path runs through it
 
-    async def buggy(self: Galil1816, text: str) -> Any:
+    def buggy(self: Galil1816, text: str) -> Any:
         if text.startswith("TP"):
             raise ZeroDivisionError("planted")
-        return await real(self, text)
+        return real(self, text)
 
-    monkeypatch.setattr(Galil1816, "execute", buggy)
+    monkeypatch.setattr(Galil1816, "run_command", buggy)
     t = fc.run_target(_target(fc, "front:dmc"), n=300, hang_s=1.0, seed=1, budget_s=120.0)
     assert t.crashes == 0 and t.internal > 0  # the connection survives; the bug is still counted
 

@@ -269,3 +269,27 @@ def test_the_memoised_cycle_line_is_the_codecs_line() -> None:
         plain = [TELL_POSITION, _set("PA", target)]
         assert list(commands) == plain and line == encode_line(plain, xyzw=True)
     assert _cycle_line(314500)[1] == b"TPX;PA 314500\r"
+
+
+def test_the_memoised_position_is_the_parsed_reply() -> None:
+    """A ``TPX`` reply's count comes from a memo by text: the plain parse's, and a text that
+    does not parse raises every time."""
+    from daemons.rail.driver import _position
+    from wamcell.protocols.galil import parse_numbers
+
+    texts = [" 0", " -0", "0000314500", " -2147483648", " 2147483647", " 12.5", "-0012", " 7, 8", " 1e3"]
+    for text in texts + texts:  # the second pass from the memo
+        try:
+            want: int | str = int(parse_numbers(text)[0])
+        except ProtocolError as exc:
+            want = str(exc)
+        try:
+            got: int | str = _position(text)
+        except ProtocolError as exc:
+            got = str(exc)
+        assert got == want and type(got) is type(want), text
+    for _ in range(2):
+        for bad in ("", " ", "abc", " 1 2x"):
+            with pytest.raises(ProtocolError):
+                _position(bad)
+    assert _position(" -0") == 0 and _position("0000314500") == 314500

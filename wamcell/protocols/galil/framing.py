@@ -40,6 +40,9 @@ MAX_LINE: Final = 80
 MAX_REPLY: Final = 4096
 #: a run of host bytes that none of the command framer's rules looks at one by one
 _ORDINARY: Final = re.compile(rb"[^\r\n;\"']+")
+#: chunks a framer remembers the items of (the :meth:`CommandFramer.feed` and
+#: :meth:`ReplyFramer.feed` memo; emptied when full)
+MEMO_CHUNKS: Final = 4096
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,11 +92,41 @@ class CommandFramer:
     _dl_text: bool = False
     _dl_command: str = ""
     _after_download: bool = False  # the CR (LF) ending the line of the closing backslash
+    #: chunk (fed at rest, after a CR or not) -> its items and whether it ends after a CR,
+    #: for chunks that leave the framer at rest again
+    _memo: dict[tuple[bytes, bool], tuple[tuple[CommandItem, ...], bool]] = field(
+        default_factory=dict, repr=False, compare=False)
+
+    def _at_rest(self) -> bool:
+        """No command begun, none being discarded, no download: the state is ``_after_cr`` alone."""
+        return not (self._line or self._dropped or self._quoted or self._comment or self._download
+                    or self._after_download or self._dl_length)
 
     def feed(self, data: bytes) -> list[CommandItem]:
-        """The commands completed by ``data``. A run of ordinary bytes (no terminator, quote
-        or apostrophe) that fits the command is appended at once -- what the bytes one by one
-        do then -- and everything else goes through :meth:`_byte`."""
+        """The commands completed by ``data``.
+
+        At rest (:meth:`_at_rest`) the items of a chunk and the state after it depend on the
+        chunk and ``_after_cr`` alone, so a chunk that leaves the framer at rest again is
+        framed once and remembered (the host sends the same ``TPX;PA n`` line again and
+        again); other chunks are framed by :meth:`_feed` every time."""
+        if not self._at_rest():
+            return self._feed(data)
+        key = (bytes(data), self._after_cr)
+        hit = self._memo.get(key)
+        if hit is not None:
+            self._after_cr = hit[1]
+            return list(hit[0])
+        items = self._feed(data)
+        if self._at_rest():
+            if len(self._memo) >= MEMO_CHUNKS:
+                self._memo.clear()
+            self._memo[key] = (tuple(items), self._after_cr)
+        return items
+
+    def _feed(self, data: bytes) -> list[CommandItem]:
+        """:meth:`feed` byte by byte. A run of ordinary bytes (no terminator, quote or
+        apostrophe) that fits the command is appended at once -- what the bytes one by one do
+        then -- and everything else goes through :meth:`_byte`."""
         items: list[CommandItem] = []
         i, n = 0, len(data)
         while i < n:
@@ -251,14 +284,34 @@ class ReplyFramer:
     _data: bytearray = field(default_factory=bytearray)
     _in_data: bool = False
     _echo: bytearray = field(default_factory=bytearray)
+    #: chunk fed at rest -> its items, for chunks that leave the framer at rest again
+    _memo: dict[bytes, tuple[ReplyItem, ...]] = field(default_factory=dict, repr=False, compare=False)
 
     def expect_echo(self, sent: bytes) -> None:
         self._echo.extend(sent)
 
     def feed(self, data: bytes) -> list[ReplyItem]:
-        """The replies completed by ``data``. With no echo expected and no unsolicited byte
-        (all of it ASCII: every reply of a cycle) a data reply is taken up to the ``:`` after
-        its CR LF at once (:meth:`_feed_ascii`); otherwise byte by byte."""
+        """The replies completed by ``data``. At rest (no data reply begun, no echo expected)
+        the items depend on the chunk alone, so a chunk that leaves the framer at rest again
+        is framed once and remembered (a standing sled's ``TPX;PA`` reply repeats every
+        cycle); other chunks are framed by :meth:`_feed` every time."""
+        if self._in_data or self._data or self._echo:
+            return self._feed(data)
+        key = bytes(data)
+        hit = self._memo.get(key)
+        if hit is not None:
+            return list(hit)
+        items = self._feed(data)
+        if not (self._in_data or self._data or self._echo):
+            if len(self._memo) >= MEMO_CHUNKS:
+                self._memo.clear()
+            self._memo[key] = tuple(items)
+        return items
+
+    def _feed(self, data: bytes) -> list[ReplyItem]:
+        """:meth:`feed` without the memo. With no echo expected and no unsolicited byte (all
+        of it ASCII: every reply of a cycle) a data reply is taken up to the ``:`` after its
+        CR LF at once (:meth:`_feed_ascii`); otherwise byte by byte."""
         if self._echo or not data.isascii():
             return self._feed_bytes(data)
         return self._feed_ascii(data)
