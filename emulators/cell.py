@@ -71,6 +71,11 @@ CONTACT_SAMPLES = 31
 UNKNOWN_OUTER_D = 0.02
 
 
+def _active_since(safety: Any) -> float:
+    """When a safety puck that is ACTIVE went ACTIVE, s on its clock (its last transition)."""
+    return float(safety.transitions[-1][0]) if safety.transitions else -math.inf
+
+
 def _norm(x: Vector) -> float:
     """``float(np.linalg.norm(x))`` of a float64 vector: its very steps (sqrt of x·x), without
     its per-call checks (the truth record takes a few per control cycle)."""
@@ -338,10 +343,17 @@ class SimCell:
         if self.buses and self.options.rest_task:
             self._tasks.append(asyncio.ensure_future(self._rest_until_active()))
 
-    def hold_resting(self) -> bool:
+    def hold_resting(self, now: float | None = None) -> bool:
         """Put every arm whose safety puck has not yet been ACTIVE back at its start posture,
         at rest (what :meth:`_rest_until_active` does each rest period); False once none is
-        resting any more. For an owner that steps the plant itself (``rest_task=False``)."""
+        resting any more. For an owner that steps the plant itself (``rest_task=False``).
+
+        ``now``: the plant's time on the cell's clock, s, when the owner lets it fall behind
+        the clock (the real-time cell's pacer). An arm whose safety puck went ACTIVE after
+        ``now`` stays at rest: for the plant that Shift-Activate has not happened yet, and
+        releasing it early would let it fall, torqueless, through the time the plant has yet
+        to catch up (the motor pucks take torques only once ACTIVE, from the host's next
+        frame; issue 17: an arm is held when it becomes ACTIVE)."""
         from wamcell.protocols.puck.states import SafetyMode
 
         if not self.buses:
@@ -352,7 +364,8 @@ class SimCell:
         if not resting:
             return False
         for side in [s for s in resting if self.buses[s].safety.mode == SafetyMode.ACTIVE]:
-            resting.discard(side)
+            if now is None or _active_since(self.buses[side].safety) <= now:
+                resting.discard(side)
         if resting:
             p = self.plant
             for i, side in enumerate(SIDES):

@@ -16,15 +16,16 @@ of a core; the plant then falls further behind wall time (``plant_lag``) instead
 once at load 36 with F = 0.75 it did not remove the 50-65 ms silences the arms' heartbeats saw,
 so it stays off until measured on a quiet machine.
 
-**The loop never blocks long** (:class:`Pacer`): the plant is advanced toward wall time by
-one task in slices of at most ``--slice`` s of work between turns of the event loop, so a
-request never waits behind a long catch-up; the device ports' own ``sync`` (before each read
-and write) may advance it by at most ``--port-steps`` substeps, for fresh readings. The plant
-computes exactly what it computes on simulated time -- the same substeps, the same per-substep
-rest of an arm before its safety puck goes ACTIVE -- it is only *when* it computes them that is
-bounded. If the host cannot keep up, plant time falls behind wall time (``plant_lag``), never
-the other way. The puck emulators send each request's replies as one burst (their wire model
-still runs; a loop timer cannot wait the 85 µs between replies).
+**The loop never blocks long** (:class:`Pacer`): the plant is advanced toward wall time by one
+task in slices of at most ``--slice`` s of work between turns of the event loop, so a request
+never waits behind a long catch-up; the device ports' own ``sync`` (before each read and write)
+may advance it by at most ``--port-steps`` substeps, for fresh readings. The plant computes
+exactly what it computes on simulated time -- the same substeps, the same per-substep rest of
+an arm before its safety puck goes ACTIVE (until the plant's own time reaches the
+Shift-Activate: a plant behind wall time does not let the arm go early) -- it is only *when* it
+computes them that is bounded. If the host cannot keep up, plant time falls behind wall time
+(``plant_lag``), never the other way. The puck emulators send each request's replies as one
+burst (their wire model still runs; a loop timer cannot wait the 85 µs between replies).
 
 Every ``--status-period`` s a status line for people and the runner's progress display
 (:class:`wamcell.protocols.status.CellStatus`: time, hands closed, contact force, this process's
@@ -144,8 +145,8 @@ class Pacer:
         stop = time.perf_counter() + self.slice_s
         n = 0
         while self.due():
-            if self.resting:
-                self.resting = cell.hold_resting()
+            if self.resting:  # the plant's time on the clock: a later Shift-Activate is not yet
+                self.resting = cell.hold_resting(self.base + p.time)
             p.step(h)
             n += 1
             if time.perf_counter() >= stop:
