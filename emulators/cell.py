@@ -165,6 +165,10 @@ class CellOptions:
     #: before every substep (the real-time cell server's pacer: the same per-substep rest as
     #: the simulated run, without a task waking every substep)
     rest_task: bool = True
+    #: False: no Galil servo tasks on the clock -- the owner stepping the plant takes each
+    #: rail's samples on plant time (:meth:`Galil1816.sample_until`; the real-time cell server's
+    #: pacer, whose plant may fall behind wall time)
+    galil_task: bool = True
     #: the puck emulators wait for each reply's modelled wire time (simulated time: exact);
     #: False sends a request's replies at once, as one burst (real time: a loop timer cannot
     #: wait 85 µs, it waits a whole millisecond per reply); the wire model still runs
@@ -337,7 +341,8 @@ class SimCell:
         self._tasks = [asyncio.ensure_future(self._operator()),
                        *(asyncio.ensure_future(r.servo()) for r in self.rails.values()),
                        *(asyncio.ensure_future(b.run()) for b in self.buses.values()),
-                       *(asyncio.ensure_future(g.run()) for g in self.galils.values()),
+                       *(asyncio.ensure_future(g.run()) for g in self.galils.values()
+                         if self.options.galil_task),
                        *(asyncio.ensure_future(serve(self.galils[s], end))
                          for s, end in self._galil_ends.items())]
         if self.buses and self.options.rest_task:

@@ -23,9 +23,11 @@ may advance it by at most ``--port-steps`` substeps, for fresh readings. The pla
 exactly what it computes on simulated time -- the same substeps, the same per-substep rest of
 an arm before its safety puck goes ACTIVE (until the plant's own time reaches the
 Shift-Activate: a plant behind wall time does not let the arm go early) -- it is only *when* it
-computes them that is bounded. If the host cannot keep up, plant time falls behind wall time
-(``plant_lag``), never the other way. The puck emulators send each request's replies as one
-burst (their wire model still runs; a loop timer cannot wait the 85 µs between replies).
+computes them that is bounded; the rails' Galil servos are sampled by the pacer on the plant's
+time too (TM of plant time apart, each sample reading the sled and setting its force at one
+plant instant, as on simulated time). If the host cannot keep up, plant time falls behind wall
+time (``plant_lag``), never the other way. The puck emulators send each request's replies as
+one burst (their wire model still runs; a loop timer cannot wait the 85 µs between replies).
 
 Every ``--status-period`` s a status line for people and the runner's progress display
 (:class:`wamcell.protocols.status.CellStatus`: time, hands closed, contact force, this process's
@@ -108,6 +110,9 @@ class Pacer:
                  port_steps: int = 2, duty: float = 1.0) -> None:
         self.cell, self.clock = cell, clock
         self.plant = cell.plant
+        #: the rails' Galils, sampled here on plant time when the cell runs no servo tasks
+        #: (``CellOptions.galil_task`` False: :meth:`sample_rails`)
+        self.galils = [] if cell.options.galil_task else list(cell.galils.values())
         self.h = self.plant.substep
         self.slice_s = slice_s
         self.port_steps = port_steps
@@ -121,15 +126,29 @@ class Pacer:
         self.base = 0.0
 
     def attach(self) -> None:
-        """From now on the plant follows :meth:`now`, offset so that its time goes on."""
+        """From now on the plant follows :meth:`now`, offset so that its time goes on, and the
+        Galils' samples are taken on its time from here."""
         self.base = self.clock.now() - self.plant.time
+        for g in self.galils:  # before the plant reads now(), which they bound
+            g.follow(self.base + self.plant.time)
         self.plant.attach_clock(self.now)
 
     def now(self) -> float:
         """What the plant's ``sync`` sees as now: wall time, but at most ``port_steps``
-        substeps (plus half a substep, against rounding) past the plant's own time."""
+        substeps (plus half a substep, against rounding) past the plant's own time, and never
+        past a Galil sample not yet taken (:meth:`sample_rails` takes it before the plant goes
+        on: a port's sync does not step the rail servo's plant between its samples)."""
         cap = (0 if self.resting else self.port_steps) + 0.5
-        return min(self.clock.now(), self.base + self.plant.time + cap * self.h)
+        limit = self.base + self.plant.time + cap * self.h
+        for g in self.galils:
+            limit = min(limit, g.next_sample_at + 0.5 * self.h)
+        return min(self.clock.now(), limit)
+
+    def sample_rails(self) -> None:
+        """The Galil samples due at the plant's time (on the clock), before it steps on."""
+        t = self.base + self.plant.time
+        for g in self.galils:
+            g.sample_until(t)
 
     def behind(self) -> float:
         """Plant time behind wall time, s."""
@@ -147,6 +166,7 @@ class Pacer:
         while self.due():
             if self.resting:  # the plant's time on the clock: a later Shift-Activate is not yet
                 self.resting = cell.hold_resting(self.base + p.time)
+            self.sample_rails()
             p.step(h)
             n += 1
             if time.perf_counter() >= stop:
@@ -324,8 +344,8 @@ async def serve(scenario: Path, truth: Path | None, period_s: float = 0.002, log
                 status_s: float = 1.0, *, opts: ServeOptions | None = None) -> None:
     o = opts or ServeOptions(period_s=period_s, status_s=status_s)
     clock = RealClock(spin_s=0.0, precise=True)
-    cell = SimCell(scenario, clock, CellOptions(rest_task=False, pace_replies=False), devices="emulated",
-                   log_dir=log_dir)
+    cell = SimCell(scenario, clock, CellOptions(rest_task=False, galil_task=False, pace_replies=False),
+                   devices="emulated", log_dir=log_dir)
     home = {s: [round(float(x), 9) for x in cell.plant.joint_positions(i)] for i, s in enumerate(SIDES)}
     await cell.start()
     pacer = Pacer(cell, clock, slice_s=o.slice_s, port_steps=o.port_steps, duty=o.duty)

@@ -6,7 +6,9 @@ whenever it is touched -- before each command and every ``background_period_s`` 
 axis and sled in lockstep, so results do not depend on when the event loop wakes and runs on
 simulated time bit-for-bit. When the plant owns the physics (``rail=`` a plant's RailAxis),
 :meth:`run` samples once per TM at the sample's own time on the clock and nothing here steps
-the sled (the plant does); commands then see the state of the last sample.
+the sled (the plant does); commands then see the state of the last sample. An owner that
+steps the plant itself and lets it fall behind its clock (the real-time cell's pacer) takes
+the samples on the plant's time instead (:meth:`Galil1816.sample_until`).
 
 Control API (for tests, the REPL, the control port)::
 
@@ -55,6 +57,9 @@ RAIL_TUNING: Mapping[str, float] = {"KP": 30.0, "KD": 600.0, "KI": 1.0, "IL": 2.
 
 #: With external physics, how many samples late the servo loop may run before skipping ahead.
 MAX_BEHIND = 10
+#: :meth:`Galil1816.sample_until`: a sample due this close after the plant's time is due, s
+#: (sums of TM against multiples of the plant's substep)
+SAMPLE_TOLERANCE_S = 1e-9
 
 
 @dataclass(frozen=True, slots=True)
@@ -211,6 +216,30 @@ class Galil1816:
                 await asyncio.sleep(self.config.background_period_s)
         self._next_t = self.clock.now()
         await every(self.clock, self._sample_step, self._next_t)
+
+    def follow(self, t: float) -> None:
+        """External physics stepped by an owner (the real-time cell's pacer) instead of
+        :meth:`run`: the first sample :meth:`sample_until` takes is at ``t``, s on the clock."""
+        self._next_t = t
+
+    @property
+    def next_sample_at(self) -> float:
+        """When the next servo sample is due, s on the clock (:meth:`follow`)."""
+        return self._next_t
+
+    def sample_until(self, t: float) -> int:
+        """The servo samples due by ``t`` (the plant's own time on the clock, s, which an owner
+        stepping the plant may let fall behind the clock), each on the plant as it is at that
+        time, as :meth:`run` takes them on simulated time: the owner steps the plant between
+        them and nothing steps it within one (the position read and the force set at the same
+        instant), so the servo's period is TM of plant time whatever the wall clock does.
+        Returns how many."""
+        n = 0
+        while self._next_t <= t + SAMPLE_TOLERANCE_S:
+            self.sample()
+            self._next_t += self.axis.dt
+            n += 1
+        return n
 
     def _sample_step(self) -> float:
         """One step of :meth:`run` (:func:`wamcell.clock.every`; external physics): the sample
