@@ -71,6 +71,11 @@ CONTACT_SAMPLES = 31
 UNKNOWN_OUTER_D = 0.02
 
 
+def _active_since(safety: Any) -> float:
+    """When a safety puck that is ACTIVE went ACTIVE, s on its clock (its last transition)."""
+    return float(safety.transitions[-1][0]) if safety.transitions else -math.inf
+
+
 def _norm(x: Vector) -> float:
     """``float(np.linalg.norm(x))`` of a float64 vector: its very steps (sqrt of x·x), without
     its per-call checks (the truth record takes a few per control cycle)."""
@@ -160,6 +165,10 @@ class CellOptions:
     #: before every substep (the real-time cell server's pacer: the same per-substep rest as
     #: the simulated run, without a task waking every substep)
     rest_task: bool = True
+    #: False: no Galil servo tasks on the clock -- the owner stepping the plant takes each
+    #: rail's samples on plant time (:meth:`Galil1816.sample_until`; the real-time cell server's
+    #: pacer, whose plant may fall behind wall time)
+    galil_task: bool = True
     #: the puck emulators wait for each reply's modelled wire time (simulated time: exact);
     #: False sends a request's replies at once, as one burst (real time: a loop timer cannot
     #: wait 85 µs, it waits a whole millisecond per reply); the wire model still runs
@@ -332,16 +341,24 @@ class SimCell:
         self._tasks = [asyncio.ensure_future(self._operator()),
                        *(asyncio.ensure_future(r.servo()) for r in self.rails.values()),
                        *(asyncio.ensure_future(b.run()) for b in self.buses.values()),
-                       *(asyncio.ensure_future(g.run()) for g in self.galils.values()),
+                       *(asyncio.ensure_future(g.run()) for g in self.galils.values()
+                         if self.options.galil_task),
                        *(asyncio.ensure_future(serve(self.galils[s], end))
                          for s, end in self._galil_ends.items())]
         if self.buses and self.options.rest_task:
             self._tasks.append(asyncio.ensure_future(self._rest_until_active()))
 
-    def hold_resting(self) -> bool:
+    def hold_resting(self, now: float | None = None) -> bool:
         """Put every arm whose safety puck has not yet been ACTIVE back at its start posture,
         at rest (what :meth:`_rest_until_active` does each rest period); False once none is
-        resting any more. For an owner that steps the plant itself (``rest_task=False``)."""
+        resting any more. For an owner that steps the plant itself (``rest_task=False``).
+
+        ``now``: the plant's time on the cell's clock, s, when the owner lets it fall behind
+        the clock (the real-time cell's pacer). An arm whose safety puck went ACTIVE after
+        ``now`` stays at rest: for the plant that Shift-Activate has not happened yet, and
+        releasing it early would let it fall, torqueless, through the time the plant has yet
+        to catch up (the motor pucks take torques only once ACTIVE, from the host's next
+        frame; issue 17: an arm is held when it becomes ACTIVE)."""
         from wamcell.protocols.puck.states import SafetyMode
 
         if not self.buses:
@@ -352,7 +369,8 @@ class SimCell:
         if not resting:
             return False
         for side in [s for s in resting if self.buses[s].safety.mode == SafetyMode.ACTIVE]:
-            resting.discard(side)
+            if now is None or _active_since(self.buses[side].safety) <= now:
+                resting.discard(side)
         if resting:
             p = self.plant
             for i, side in enumerate(SIDES):

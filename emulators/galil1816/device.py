@@ -6,7 +6,9 @@ whenever it is touched -- before each command and every ``background_period_s`` 
 axis and sled in lockstep, so results do not depend on when the event loop wakes and runs on
 simulated time bit-for-bit. When the plant owns the physics (``rail=`` a plant's RailAxis),
 :meth:`run` samples once per TM at the sample's own time on the clock and nothing here steps
-the sled (the plant does); commands then see the state of the last sample.
+the sled (the plant does); commands then see the state of the last sample. An owner that
+steps the plant itself and lets it fall behind its clock (the real-time cell's pacer) takes
+the samples on the plant's time instead (:meth:`Galil1816.sample_until`).
 
 Control API (for tests, the REPL, the control port)::
 
@@ -55,6 +57,9 @@ RAIL_TUNING: Mapping[str, float] = {"KP": 30.0, "KD": 600.0, "KI": 1.0, "IL": 2.
 
 #: With external physics, how many samples late the servo loop may run before skipping ahead.
 MAX_BEHIND = 10
+#: :meth:`Galil1816.sample_until`: a sample due this close after the plant's time is due, s
+#: (sums of TM against multiples of the plant's substep)
+SAMPLE_TOLERANCE_S = 1e-9
 
 
 @dataclass(frozen=True, slots=True)
@@ -212,37 +217,70 @@ class Galil1816:
         self._next_t = self.clock.now()
         await every(self.clock, self._sample_step, self._next_t)
 
-    def _sampled(self) -> None:
-        """One sample of :meth:`run` (external physics) at its time, and the next one's time."""
-        self.sample()
-        self._next_t += self.axis.dt
-        behind = (self.clock.now() - self._next_t) / self.axis.dt
-        if behind > MAX_BEHIND:
-            self.skipped_samples += int(behind)
-            self._next_t = self.clock.now() + self.axis.dt
+    def follow(self, t: float) -> None:
+        """External physics stepped by an owner (the real-time cell's pacer) instead of
+        :meth:`run`: the first sample :meth:`sample_until` takes is at ``t``, s on the clock."""
+        self._next_t = t
+
+    @property
+    def next_sample_at(self) -> float:
+        """When the next servo sample is due, s on the clock (:meth:`follow`)."""
+        return self._next_t
+
+    def sample_until(self, t: float) -> int:
+        """The servo samples due by ``t`` (the plant's own time on the clock, s, which an owner
+        stepping the plant may let fall behind the clock), each on the plant as it is at that
+        time, as :meth:`run` takes them on simulated time: the owner steps the plant between
+        them and nothing steps it within one (the position read and the force set at the same
+        instant), so the servo's period is TM of plant time whatever the wall clock does.
+        Returns how many."""
+        n = 0
+        while self._next_t <= t + SAMPLE_TOLERANCE_S:
+            self.sample()
+            self._next_t += self.axis.dt
+            n += 1
+        return n
 
     def _sample_step(self) -> float:
-        """One step of :meth:`run` (:func:`wamcell.clock.every`): the sample, and the time of
-        the next one."""
-        self._sampled()
-        return self._next_t
+        """One step of :meth:`run` (:func:`wamcell.clock.every`; external physics): the sample
+        at its time, and the time of the next one (skipping ahead past ``MAX_BEHIND``)."""
+        self.sample()
+        dt = self.axis.dt
+        next_t = self._next_t = self._next_t + dt
+        behind = (self.clock.now() - next_t) / dt
+        if behind > MAX_BEHIND:
+            self.skipped_samples += int(behind)
+            next_t = self._next_t = self.clock.now() + dt
+        return next_t
 
     # ------------------------------------------------------------------ commands
     async def execute(self, text: str) -> Reply | None:
         """Run one command's text; returns its reply (None when muted)."""
+        return await self.finish(self.run_command(text))
+
+    def run_command(self, text: str) -> Reply | Wait:
+        """The first half of :meth:`execute`, synchronous: catch up, then run the command.
+        Returns its reply, or the :class:`Wait` that holds its ``:`` (give it to :meth:`finish`)."""
         self.advance()
-        result = self.interpreter.run_text(text)
+        return self.interpreter.run_text(text)
+
+    async def finish(self, result: Reply | Wait) -> Reply | None:
+        """The second half of :meth:`execute`: hold a Wait's ``:``, the reply delay, the mute."""
         reply = await self._wait(result) if isinstance(result, Wait) else result
-        delay = self.config.reply_latency_s + self.faults.slow_reply_s
+        delay = self.reply_delay_s()
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply
+
+    def reply_delay_s(self) -> float:
+        """What :meth:`finish` waits before a reply, s (``reply_latency_s`` + ``slow_reply_s``)."""
+        return self.config.reply_latency_s + self.faults.slow_reply_s
 
     async def download(self, item: Download) -> Reply | None:
         """Answer the end of a ``DL`` (see :meth:`Interpreter.download`)."""
         self.advance()
         reply = self.interpreter.download(item)
-        delay = self.config.reply_latency_s + self.faults.slow_reply_s
+        delay = self.reply_delay_s()
         if delay > 0:
             await asyncio.sleep(delay)
         return None if self.faults.mute else reply
